@@ -1,0 +1,187 @@
+//! The command line as typed: clap's view of the flags, before anything is built.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// PEGASUS policy search: fix the simulator's random numbers in advance, then optimize
+/// the now-deterministic averaged payoff, in process or on a farm of worker processes.
+#[derive(Debug, Parser)]
+#[command(name = "pegasus", version, about, max_term_width = 100)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// List the environments with their dimensions.
+    #[command(after_help = "Example:\n  pegasus envs --json")]
+    Envs {
+        /// One JSON object per environment, one per line.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a simulator by hand.
+    #[command(subcommand)]
+    Sim(SimCommand),
+    /// Evaluate a policy file: V̂ on a scenario set.
+    #[command(after_help = "Example:\n  \
+        pegasus eval --env cartpole --policy run/policy.json --scenarios 64 --seed 1 --json")]
+    Eval(EvalArgs),
+    /// Optimize a policy on fixed scenarios; writes DIR/policy.json.
+    #[command(after_help = "Example:\n  \
+        pegasus train --env cartpole --optimizer fd --scenarios 64 --seed 1 --out run --json")]
+    Train(TrainArgs),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum SimCommand {
+    /// Noiseless transitions: JSON lines `{"state": [...], "action": a}` on stdin, one
+    /// `{"next_state", "reward", "terminated"}` line per input on stdout.
+    #[command(after_help = "Example:\n  \
+        echo '{\"state\": [0, 0, 0.01, 0], \"action\": 1}' | pegasus sim step --env cartpole")]
+    Step {
+        #[command(flatten)]
+        env: EnvArgs,
+    },
+}
+
+/// Which environment, and its parameters.
+#[derive(Debug, Args)]
+pub struct EnvArgs {
+    /// Environment id (see `pegasus envs`).
+    #[arg(long, value_name = "ID")]
+    pub env: String,
+    /// JSON file of the environment's parameters, over its defaults.
+    #[arg(long, value_name = "FILE")]
+    pub env_config: Option<PathBuf>,
+}
+
+/// The objective: scenarios, horizon, and the backend that evaluates it.
+#[derive(Debug, Args)]
+pub struct ObjectiveArgs {
+    #[command(flatten)]
+    pub env: EnvArgs,
+    /// Number of scenarios m (at least 1).
+    #[arg(long, value_name = "M", value_parser = positive_count, allow_negative_numbers = true)]
+    pub scenarios: usize,
+    /// Seed of the scenarios.
+    #[arg(long, value_name = "S")]
+    pub seed: u64,
+    /// Steps per episode [default: the environment's].
+    #[arg(long, value_name = "H", value_parser = positive_count, allow_negative_numbers = true)]
+    pub horizon: Option<usize>,
+    /// Discount γ in (0, 1].
+    #[arg(
+        long,
+        value_name = "GAMMA",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    pub discount: f64,
+    /// Where the rollouts run.
+    #[arg(long, value_enum, default_value_t = Backend::Inproc)]
+    pub backend: Backend,
+    /// Threads (inproc) or worker processes (farm).
+    #[arg(long, value_name = "W", default_value_t = 1, value_parser = positive_count, allow_negative_numbers = true)]
+    pub workers: usize,
+    /// Memory for keeping scenario noise between batches, in MiB (0: redraw each batch).
+    #[arg(long, value_name = "MIB", default_value_t = 512)]
+    pub noise_memory: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// In this process, on `--workers` threads.
+    Inproc,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub objective: ObjectiveArgs,
+    /// Policy file, as written by `train`.
+    #[arg(long, value_name = "FILE")]
+    pub policy: PathBuf,
+    /// Evaluate on the held-out scenarios of the seed instead of the training ones.
+    #[arg(long)]
+    pub heldout: bool,
+    /// Include every scenario's payoff in the JSON output.
+    #[arg(long)]
+    pub payoffs: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OptimizerName {
+    /// Finite-difference gradient ascent with a batched line search.
+    Fd,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PolicyKindArg {
+    Linear,
+    Logistic,
+    Softmax,
+    Gaussian,
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub objective: ObjectiveArgs,
+    /// The optimizer.
+    #[arg(long, value_enum, default_value_t = OptimizerName::Fd)]
+    pub optimizer: OptimizerName,
+    /// Directory for policy.json, summary.json and history.jsonl (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Objective evaluations allowed (one per candidate; each is m rollouts).
+    #[arg(long, value_name = "N", default_value_t = 2000, value_parser = positive_count, allow_negative_numbers = true)]
+    pub budget: usize,
+    /// Policy file to start from [default: all parameters zero].
+    #[arg(long, value_name = "FILE")]
+    pub init: Option<PathBuf>,
+    /// Policy class (ignored with --init, which brings its own).
+    #[arg(long, value_enum, default_value_t = PolicyKindArg::Linear)]
+    pub policy_kind: PolicyKindArg,
+    /// Give the policy an offset b [default: per environment].
+    #[arg(long, conflicts_with = "no_bias")]
+    pub bias: bool,
+    /// A pure gain u = W·x, without offset.
+    #[arg(long)]
+    pub no_bias: bool,
+    /// Initial step length (fd: the first step along the gradient).
+    #[arg(long, value_name = "STEP", default_value_t = 1.0)]
+    pub step: f64,
+    /// fd: relative difference step h.
+    #[arg(long, value_name = "H", default_value_t = 0.01)]
+    pub fd_step: f64,
+    /// fd: forward differences (n evaluations per gradient) instead of central (2n).
+    #[arg(long)]
+    pub fd_forward: bool,
+    /// fd: plain gradient ascent instead of BFGS directions.
+    #[arg(long)]
+    pub fd_steepest: bool,
+    /// Held-out scenarios for the final report (from the same seed, disjoint).
+    #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count, allow_negative_numbers = true)]
+    pub heldout_scenarios: usize,
+    /// Print a line per batch on stderr.
+    #[arg(long)]
+    pub progress: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A count that must be at least 1.
+fn positive_count(text: &str) -> Result<usize, String> {
+    match text.parse::<i128>() {
+        Ok(n) if n >= 1 && n <= usize::MAX as i128 => Ok(n as usize),
+        Ok(n) => Err(format!("{n} is not a count of at least 1")),
+        Err(_) => Err(format!("`{text}` is not a whole number")),
+    }
+}

@@ -1,0 +1,225 @@
+//! The evaluator interface every backend implements, and the one reduction they share.
+
+use crate::scenario::ScenarioSet;
+use crate::task::Task;
+
+/// A backend that computes V̂ for batches of candidates: in-process serial or threads,
+/// the iceoryx2 farm, MPI. Whatever the backend, the values are the same f64s,
+/// because every backend computes payoffs with [`Task::payoffs`] and reduces them with
+/// [`Evaluation::from_payoffs`].
+pub trait Evaluator {
+    /// The task being evaluated.
+    fn task(&self) -> &Task;
+
+    /// Backend name and parallelism, for reports.
+    fn backend(&self) -> BackendInfo;
+
+    /// V̂ of each candidate in `thetas` (`K × dim` numbers, one candidate after another)
+    /// on `scenarios`, with every per-scenario payoff.
+    fn evaluate(
+        &mut self,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+    ) -> Result<Evaluation, EvalError>;
+}
+
+/// A backend's name and how many threads or processes it uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BackendInfo {
+    /// `inproc`, `farm`, ...
+    pub name: &'static str,
+    /// Threads (in-process) or worker processes (farm).
+    pub workers: usize,
+}
+
+/// Why a batch could not be evaluated.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// The batch is not a whole, non-zero number of candidates.
+    #[error("a batch of {len} numbers is not a whole number of candidates of {dim} parameters")]
+    BatchShape {
+        /// Numbers in the batch.
+        len: usize,
+        /// Parameters per candidate.
+        dim: usize,
+    },
+    /// An empty scenario set.
+    #[error("the scenario set is empty: at least 1 scenario is needed")]
+    NoScenarios,
+    /// The backend failed (processes, shared memory, ...).
+    #[error(transparent)]
+    Backend(Box<dyn std::error::Error + Send + Sync>),
+}
+
+/// Checks that `thetas` is a whole, non-zero number of candidates for `task` and that
+/// `scenarios` is not empty; returns K.
+pub fn check_batch(
+    task: &Task,
+    scenarios: &ScenarioSet,
+    thetas: &[f64],
+) -> Result<usize, EvalError> {
+    let dim = task.dim();
+    if thetas.is_empty() || !thetas.len().is_multiple_of(dim) {
+        return Err(EvalError::BatchShape {
+            len: thetas.len(),
+            dim,
+        });
+    }
+    if scenarios.count == 0 {
+        return Err(EvalError::NoScenarios);
+    }
+    Ok(thetas.len() / dim)
+}
+
+/// A payoff that is NaN or ±∞: reported, never averaged in.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("candidate {candidate} has the non-finite payoff {payoff} on scenario {scenario}")]
+pub struct Fault {
+    /// Index of the candidate in its batch.
+    pub candidate: usize,
+    /// Index of the scenario in its set.
+    pub scenario: usize,
+    /// The payoff.
+    pub payoff: f64,
+}
+
+/// The result of one batch: V̂ per candidate and the payoffs behind it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    scenarios: usize,
+    payoffs: Vec<f64>,
+    values: Vec<f64>,
+    faults: Vec<Fault>,
+    steps: u64,
+}
+
+impl Evaluation {
+    /// The reduction every backend uses: per candidate, the payoffs summed in scenario
+    /// order and divided by their count. `payoffs` is candidate-major,
+    /// `K × scenarios`. A candidate with a non-finite payoff gets no value; the first
+    /// such scenario is recorded as its [`Fault`].
+    pub fn from_payoffs(scenarios: usize, payoffs: Vec<f64>, steps: u64) -> Evaluation {
+        assert!(scenarios > 0 && payoffs.len().is_multiple_of(scenarios));
+        let mut values = Vec::with_capacity(payoffs.len() / scenarios);
+        let mut faults = Vec::new();
+        for (candidate, row) in payoffs.chunks_exact(scenarios).enumerate() {
+            match row.iter().position(|p| !p.is_finite()) {
+                Some(scenario) => {
+                    faults.push(Fault {
+                        candidate,
+                        scenario,
+                        payoff: row[scenario],
+                    });
+                    values.push(f64::NAN);
+                }
+                None => values.push(mean_in_order(row)),
+            }
+        }
+        Evaluation {
+            scenarios,
+            payoffs,
+            values,
+            faults,
+            steps,
+        }
+    }
+
+    /// V̂ of every candidate, or the first fault if any candidate has one.
+    pub fn values(&self) -> Result<&[f64], Fault> {
+        match self.faults.first() {
+            Some(fault) => Err(*fault),
+            None => Ok(&self.values),
+        }
+    }
+
+    /// V̂ of every candidate, with `faulted` standing in for the candidates that have a
+    /// fault (an optimizer passes −∞: such a policy is worse than any other).
+    pub fn values_or(&self, faulted: f64) -> Vec<f64> {
+        self.values
+            .iter()
+            .map(|&v| if v.is_nan() { faulted } else { v })
+            .collect()
+    }
+
+    /// The candidates with a non-finite payoff, with the first such scenario of each.
+    pub fn faults(&self) -> &[Fault] {
+        &self.faults
+    }
+
+    /// Candidates in the batch.
+    pub fn candidates(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Scenarios per candidate.
+    pub fn scenarios(&self) -> usize {
+        self.scenarios
+    }
+
+    /// Candidate `c`'s payoff on every scenario, in scenario order.
+    pub fn payoffs(&self, c: usize) -> &[f64] {
+        &self.payoffs[c * self.scenarios..(c + 1) * self.scenarios]
+    }
+
+    /// The standard error of candidate `c`'s V̂ (the sample standard deviation of its
+    /// payoffs over √m); `None` with fewer than two scenarios or with a fault.
+    pub fn standard_error(&self, c: usize) -> Option<f64> {
+        let mean = self.values[c];
+        if self.scenarios < 2 || mean.is_nan() {
+            return None;
+        }
+        let m = self.scenarios as f64;
+        let squares: f64 = self
+            .payoffs(c)
+            .iter()
+            .map(|p| (p - mean) * (p - mean))
+            .sum();
+        Some((squares / (m - 1.0)).sqrt() / m.sqrt())
+    }
+
+    /// Steps simulated for the whole batch.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+}
+
+/// The mean of `values`, summed strictly in order: the order is part of the invariant.
+fn mean_in_order(values: &[f64]) -> f64 {
+    let mut total = 0.0;
+    for v in values {
+        total += v;
+    }
+    total / values.len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reduces_in_scenario_order_and_reports_faults() {
+        let payoffs = vec![1.0, 2.0, 3.0, 1.0, f64::INFINITY, f64::NAN];
+        let evaluation = Evaluation::from_payoffs(3, payoffs, 6);
+        assert_eq!(evaluation.candidates(), 2);
+        assert_eq!(
+            evaluation.values_or(f64::NEG_INFINITY),
+            vec![2.0, f64::NEG_INFINITY]
+        );
+        let fault = evaluation.values().unwrap_err();
+        assert_eq!((fault.candidate, fault.scenario), (1, 1));
+        assert_eq!(
+            fault.to_string(),
+            "candidate 1 has the non-finite payoff inf on scenario 1"
+        );
+        assert_eq!(evaluation.standard_error(0), Some(1.0 / 3f64.sqrt()));
+        assert_eq!(evaluation.standard_error(1), None);
+    }
+
+    #[test]
+    fn the_order_of_summation_is_fixed() {
+        // 1e16 + 1 + 1 − 1e16 is 0 summed left to right, 2 in another order.
+        let evaluation = Evaluation::from_payoffs(4, vec![1e16, 1.0, 1.0, -1e16], 0);
+        assert_eq!(evaluation.values().unwrap()[0], 0.0);
+    }
+}

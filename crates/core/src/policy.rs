@@ -1,0 +1,540 @@
+//! Policy classes: how a flat parameter vector θ and an observation become an action.
+//!
+//! Every class computes the affine outputs `z = W·x + b` (`W` is `output_dim × input_dim`,
+//! `b` optional), then maps them to an action:
+//!
+//! | kind       | action space    | outputs | action                                         | draws per step |
+//! |------------|-----------------|---------|------------------------------------------------|----------------|
+//! | `linear`   | continuous      | dim     | `clip(z)`                                      | none           |
+//! | `linear`   | 2 discrete      | 1       | `1` if `z > 0`, else `0`                       | none           |
+//! | `linear`   | n > 2 discrete  | n       | `argmax z` (first on ties)                     | none           |
+//! | `logistic` | 2 discrete      | 1       | `1` if `u < σ(z)`                              | 1 uniform      |
+//! | `softmax`  | n discrete      | n       | inverse CDF of `softmax(z)` at `u`             | 1 uniform      |
+//! | `gaussian` | continuous      | dim     | `clip(z + exp(log_std) ⊙ ε)`                   | dim normals    |
+//!
+//! Stochastic classes draw `u` or `ε` from the scenario's policy stream, so under
+//! PEGASUS they are deterministic functions of θ too.
+//!
+//! θ is laid out as the rows of `W` in order, then `b` (if the class has a bias), then
+//! `log_std` (gaussian only).
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::scenario::Draws;
+use crate::simulator::ActionSpace;
+
+/// The family of a policy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyKind {
+    /// Deterministic affine map, then the environment's action mapping.
+    Linear,
+    /// Bernoulli over two actions with probability `σ(z)`.
+    Logistic,
+    /// Categorical over `n` actions with probabilities `softmax(z)`.
+    Softmax,
+    /// Normal around `z` with a learned per-component standard deviation.
+    Gaussian,
+}
+
+impl PolicyKind {
+    /// All kinds, for help texts and listings.
+    pub const ALL: [PolicyKind; 4] = [
+        PolicyKind::Linear,
+        PolicyKind::Logistic,
+        PolicyKind::Softmax,
+        PolicyKind::Gaussian,
+    ];
+
+    /// The name used in policy files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyKind::Linear => "linear",
+            PolicyKind::Logistic => "logistic",
+            PolicyKind::Softmax => "softmax",
+            PolicyKind::Gaussian => "gaussian",
+        }
+    }
+}
+
+impl fmt::Display for PolicyKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why a policy could not be built or read.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum PolicyError {
+    /// The kind does not fit the environment's actions.
+    #[error("a {kind} policy cannot drive {space}")]
+    KindDoesNotFit {
+        /// The requested kind.
+        kind: PolicyKind,
+        /// The action space, described.
+        space: String,
+    },
+    /// A field has the wrong length.
+    #[error("field `{field}` has length {found}, expected {expected}")]
+    WrongLength {
+        /// Which field (`weights`, `weights[2]`, `bias`, ...).
+        field: String,
+        /// What the file holds.
+        found: usize,
+        /// What the environment needs.
+        expected: usize,
+    },
+    /// A field holds NaN or ±∞.
+    #[error("field `{field}` holds the non-finite number {value}")]
+    NonFinite {
+        /// Which field.
+        field: String,
+        /// The offending value.
+        value: f64,
+    },
+    /// A field the kind needs is missing.
+    #[error("a {kind} policy needs the field `{field}`")]
+    MissingField {
+        /// The policy kind.
+        kind: PolicyKind,
+        /// The missing field.
+        field: &'static str,
+    },
+}
+
+/// A policy class: a kind, its dimensions, and the environment's action space.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyClass {
+    kind: PolicyKind,
+    input_dim: usize,
+    output_dim: usize,
+    bias: bool,
+    actions: ActionSpace,
+}
+
+impl PolicyClass {
+    /// The class of `kind` for an environment with `observation_dim` observations and
+    /// the given actions; `bias` adds the offset `b`.
+    pub fn new(
+        kind: PolicyKind,
+        observation_dim: usize,
+        actions: ActionSpace,
+        bias: bool,
+    ) -> Result<PolicyClass, PolicyError> {
+        let does_not_fit = || PolicyError::KindDoesNotFit {
+            kind,
+            space: describe(&actions),
+        };
+        let output_dim = match (kind, &actions) {
+            (PolicyKind::Linear, ActionSpace::Discrete(2)) => 1,
+            (PolicyKind::Linear, ActionSpace::Discrete(n)) => *n,
+            (PolicyKind::Linear | PolicyKind::Gaussian, ActionSpace::Continuous { low, .. }) => {
+                low.len()
+            }
+            (PolicyKind::Logistic, ActionSpace::Discrete(2)) => 1,
+            (PolicyKind::Softmax, ActionSpace::Discrete(n)) => *n,
+            _ => return Err(does_not_fit()),
+        };
+        Ok(PolicyClass {
+            kind,
+            input_dim: observation_dim,
+            output_dim,
+            bias,
+            actions,
+        })
+    }
+
+    /// The kind.
+    pub fn kind(&self) -> PolicyKind {
+        self.kind
+    }
+
+    /// Observations in.
+    pub fn input_dim(&self) -> usize {
+        self.input_dim
+    }
+
+    /// Affine outputs `z`.
+    pub fn output_dim(&self) -> usize {
+        self.output_dim
+    }
+
+    /// Whether the class has the offset `b`.
+    pub fn has_bias(&self) -> bool {
+        self.bias
+    }
+
+    /// The action space it maps to.
+    pub fn action_space(&self) -> &ActionSpace {
+        &self.actions
+    }
+
+    /// Length of θ.
+    pub fn param_count(&self) -> usize {
+        let k = self.output_dim;
+        let bias = if self.bias { k } else { 0 };
+        let log_std = if self.kind == PolicyKind::Gaussian {
+            k
+        } else {
+            0
+        };
+        k * self.input_dim + bias + log_std
+    }
+
+    /// Numbers the policy draws from its scenario stream each step.
+    pub fn step_draws(&self) -> Draws {
+        match self.kind {
+            PolicyKind::Linear => Draws::NONE,
+            PolicyKind::Logistic | PolicyKind::Softmax => Draws::uniforms(1),
+            PolicyKind::Gaussian => Draws::normals(self.output_dim),
+        }
+    }
+
+    /// The affine outputs `z = W·x + b` into `z`.
+    #[inline(always)]
+    pub fn outputs(&self, theta: &[f64], observation: &[f64], z: &mut [f64]) {
+        let n = self.input_dim;
+        let k = self.output_dim;
+        let (weights, rest) = theta.split_at(n * k);
+        for (j, z_j) in z[..k].iter_mut().enumerate() {
+            let row = &weights[j * n..(j + 1) * n];
+            let mut sum = 0.0;
+            for (w, x) in row.iter().zip(observation) {
+                sum += w * x;
+            }
+            if self.bias {
+                sum += rest[j];
+            }
+            *z_j = sum;
+        }
+    }
+
+    /// The action for `observation` under θ, using this step's policy draws `noise`.
+    /// `z` is scratch of [`PolicyClass::output_dim`] numbers; `action` receives the
+    /// action ([`ActionSpace::dim`] numbers).
+    #[inline(always)]
+    pub fn act(
+        &self,
+        theta: &[f64],
+        observation: &[f64],
+        noise: &[f64],
+        z: &mut [f64],
+        action: &mut [f64],
+    ) {
+        self.outputs(theta, observation, z);
+        match (self.kind, &self.actions) {
+            (PolicyKind::Linear, ActionSpace::Discrete(2)) => {
+                action[0] = if z[0] > 0.0 { 1.0 } else { 0.0 };
+            }
+            (PolicyKind::Linear, ActionSpace::Discrete(_)) => {
+                action[0] = argmax(z) as f64;
+            }
+            (PolicyKind::Logistic, _) => {
+                action[0] = if noise[0] < logistic(z[0]) { 1.0 } else { 0.0 };
+            }
+            (PolicyKind::Softmax, _) => {
+                action[0] = sample_softmax(z, noise[0]) as f64;
+            }
+            (PolicyKind::Gaussian, ActionSpace::Continuous { low, high }) => {
+                let log_std = self.log_std(theta);
+                for j in 0..action.len() {
+                    let raw = z[j] + log_std[j].exp() * noise[j];
+                    action[j] = raw.clamp(low[j], high[j]);
+                }
+            }
+            (_, ActionSpace::Continuous { low, high }) => {
+                for j in 0..action.len() {
+                    action[j] = z[j].clamp(low[j], high[j]);
+                }
+            }
+            (PolicyKind::Gaussian, ActionSpace::Discrete(_)) => {
+                unreachable!("PolicyClass::new refuses gaussian policies on discrete actions")
+            }
+        }
+    }
+
+    /// The `log_std` part of θ (gaussian only).
+    fn log_std<'a>(&self, theta: &'a [f64]) -> &'a [f64] {
+        &theta[theta.len() - self.output_dim..]
+    }
+
+    /// θ from a policy file, checking the file against this class.
+    pub fn params_from_file(&self, file: &PolicyFile) -> Result<Vec<f64>, PolicyError> {
+        let check_len = |field: String, found: usize, expected: usize| {
+            if found == expected {
+                Ok(())
+            } else {
+                Err(PolicyError::WrongLength {
+                    field,
+                    found,
+                    expected,
+                })
+            }
+        };
+        check_len("input_dim".into(), file.input_dim, self.input_dim)?;
+        check_len("output_dim".into(), file.output_dim, self.output_dim)?;
+        check_len("weights".into(), file.weights.len(), self.output_dim)?;
+        let mut theta = Vec::with_capacity(self.param_count());
+        for (j, row) in file.weights.iter().enumerate() {
+            check_len(format!("weights[{j}]"), row.len(), self.input_dim)?;
+            push_finite(&mut theta, &format!("weights[{j}]"), row)?;
+        }
+        match (&file.bias, self.bias) {
+            (Some(bias), true) => {
+                check_len("bias".into(), bias.len(), self.output_dim)?;
+                push_finite(&mut theta, "bias", bias)?;
+            }
+            (None, true) => {
+                return Err(PolicyError::MissingField {
+                    kind: self.kind,
+                    field: "bias",
+                });
+            }
+            // A file with a bias for a class without one: only an all-zero bias fits.
+            (Some(bias), false) if bias.iter().any(|b| *b != 0.0) => {
+                return Err(PolicyError::WrongLength {
+                    field: "bias".into(),
+                    found: bias.len(),
+                    expected: 0,
+                });
+            }
+            _ => {}
+        }
+        if self.kind == PolicyKind::Gaussian {
+            let log_std = file.log_std.as_ref().ok_or(PolicyError::MissingField {
+                kind: self.kind,
+                field: "log_std",
+            })?;
+            check_len("log_std".into(), log_std.len(), self.output_dim)?;
+            push_finite(&mut theta, "log_std", log_std)?;
+        }
+        Ok(theta)
+    }
+
+    /// The policy file holding θ.
+    pub fn to_file(&self, theta: &[f64], env: &str) -> PolicyFile {
+        assert_eq!(theta.len(), self.param_count(), "θ has the wrong length");
+        let n = self.input_dim;
+        let k = self.output_dim;
+        let weights = (0..k).map(|j| theta[j * n..(j + 1) * n].to_vec()).collect();
+        let mut rest = &theta[n * k..];
+        let bias = self.bias.then(|| {
+            let (bias, after) = rest.split_at(k);
+            rest = after;
+            bias.to_vec()
+        });
+        let log_std = (self.kind == PolicyKind::Gaussian).then(|| rest.to_vec());
+        PolicyFile {
+            kind: self.kind,
+            input_dim: n,
+            output_dim: k,
+            weights,
+            bias,
+            log_std,
+            env: Some(env.to_string()),
+        }
+    }
+}
+
+/// The policy file of the command-line contract:
+/// `{"kind", "input_dim", "output_dim", "weights": [[rows]], "bias": [..]}`, plus
+/// `log_std` for gaussian policies and the `env` it was trained on. A linear policy
+/// without `bias` is a pure gain `u = W·x`. Unknown fields are ignored.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyFile {
+    /// The policy family.
+    pub kind: PolicyKind,
+    /// Observations in.
+    pub input_dim: usize,
+    /// Affine outputs.
+    pub output_dim: usize,
+    /// `output_dim` rows of `input_dim` numbers.
+    pub weights: Vec<Vec<f64>>,
+    /// The offset `b`, if the policy has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias: Option<Vec<f64>>,
+    /// Per-output log standard deviation (gaussian).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log_std: Option<Vec<f64>>,
+    /// The environment id the policy was made for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub env: Option<String>,
+}
+
+fn push_finite(theta: &mut Vec<f64>, field: &str, values: &[f64]) -> Result<(), PolicyError> {
+    if let Some(&value) = values.iter().find(|v| !v.is_finite()) {
+        return Err(PolicyError::NonFinite {
+            field: field.to_string(),
+            value,
+        });
+    }
+    theta.extend_from_slice(values);
+    Ok(())
+}
+
+fn describe(actions: &ActionSpace) -> String {
+    match actions {
+        ActionSpace::Discrete(n) => format!("{n} discrete actions"),
+        ActionSpace::Continuous { low, .. } => format!("{} continuous actions", low.len()),
+    }
+}
+
+/// σ(z) = 1 / (1 + e⁻ᶻ).
+#[inline(always)]
+pub fn logistic(z: f64) -> f64 {
+    1.0 / (1.0 + (-z).exp())
+}
+
+/// Index of the largest value, the first one on ties.
+#[inline(always)]
+fn argmax(values: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, &v) in values.iter().enumerate().skip(1) {
+        if v > values[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Writes `softmax(z)` into `probabilities`, computed stably (shifted by the maximum).
+pub fn softmax(z: &[f64], probabilities: &mut [f64]) {
+    let max = z[argmax(z)];
+    let mut total = 0.0;
+    for (p, &v) in probabilities.iter_mut().zip(z) {
+        *p = (v - max).exp();
+        total += *p;
+    }
+    for p in probabilities.iter_mut() {
+        *p /= total;
+    }
+}
+
+/// The first action whose cumulative weight exceeds `u` times the total weight.
+#[inline(always)]
+fn sample_softmax(z: &[f64], u: f64) -> usize {
+    let max = z[argmax(z)];
+    let total: f64 = z.iter().map(|v| (v - max).exp()).sum();
+    let threshold = u * total;
+    let mut cumulative = 0.0;
+    for (i, v) in z.iter().enumerate() {
+        cumulative += (v - max).exp();
+        if threshold < cumulative {
+            return i;
+        }
+    }
+    z.len() - 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn continuous(dim: usize) -> ActionSpace {
+        ActionSpace::Continuous {
+            low: vec![-2.0; dim],
+            high: vec![2.0; dim],
+        }
+    }
+
+    #[test]
+    fn parameter_counts_follow_the_layout() {
+        let linear = PolicyClass::new(PolicyKind::Linear, 4, ActionSpace::Discrete(2), true);
+        assert_eq!(linear.unwrap().param_count(), 5);
+        let gain = PolicyClass::new(PolicyKind::Linear, 2, continuous(1), false).unwrap();
+        assert_eq!(gain.param_count(), 2);
+        let softmax = PolicyClass::new(PolicyKind::Softmax, 6, ActionSpace::Discrete(3), true);
+        assert_eq!(softmax.unwrap().param_count(), 21);
+        let gaussian = PolicyClass::new(PolicyKind::Gaussian, 3, continuous(2), true).unwrap();
+        assert_eq!(gaussian.param_count(), 2 * 3 + 2 + 2);
+    }
+
+    #[test]
+    fn kinds_that_do_not_fit_are_refused() {
+        let err = PolicyClass::new(PolicyKind::Logistic, 3, continuous(1), true).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "a logistic policy cannot drive 1 continuous actions"
+        );
+        assert!(PolicyClass::new(PolicyKind::Gaussian, 4, ActionSpace::Discrete(2), true).is_err());
+        assert!(PolicyClass::new(PolicyKind::Logistic, 4, ActionSpace::Discrete(3), true).is_err());
+    }
+
+    #[test]
+    fn linear_actions_map_as_the_contract_says() {
+        let mut z = [0.0; 3];
+        let mut a = [0.0];
+        let two = PolicyClass::new(PolicyKind::Linear, 2, ActionSpace::Discrete(2), true).unwrap();
+        two.act(&[1.0, -1.0, 0.5], &[0.2, 0.9], &[], &mut z, &mut a);
+        assert_eq!(a[0], 0.0, "0.2 − 0.9 + 0.5 < 0 picks action 0");
+        two.act(&[1.0, -1.0, 0.0], &[0.0, 0.0], &[], &mut z, &mut a);
+        assert_eq!(a[0], 0.0, "exactly 0 is not > 0");
+        let three = PolicyClass::new(PolicyKind::Linear, 1, ActionSpace::Discrete(3), false);
+        three
+            .unwrap()
+            .act(&[1.0, 3.0, 3.0], &[1.0], &[], &mut z, &mut a);
+        assert_eq!(a[0], 1.0, "argmax takes the first of equal outputs");
+        let clip = PolicyClass::new(PolicyKind::Linear, 1, continuous(1), true).unwrap();
+        clip.act(&[10.0, 1.0], &[1.0], &[], &mut z[..1], &mut a);
+        assert_eq!(a[0], 2.0);
+    }
+
+    #[test]
+    fn stochastic_actions_follow_their_draws() {
+        let mut z = [0.0; 3];
+        let mut a = [0.0];
+        let logistic = PolicyClass::new(PolicyKind::Logistic, 1, ActionSpace::Discrete(2), false);
+        let logistic = logistic.unwrap();
+        // z = 0: probability ½ of action 1.
+        logistic.act(&[0.0], &[1.0], &[0.49], &mut z[..1], &mut a);
+        assert_eq!(a[0], 1.0);
+        logistic.act(&[0.0], &[1.0], &[0.51], &mut z[..1], &mut a);
+        assert_eq!(a[0], 0.0);
+        // Equal logits over three actions: thirds of [0, 1).
+        let softmax = PolicyClass::new(PolicyKind::Softmax, 1, ActionSpace::Discrete(3), false);
+        let softmax = softmax.unwrap();
+        for (u, expected) in [(0.1, 0.0), (0.5, 1.0), (0.9, 2.0)] {
+            softmax.act(&[0.0, 0.0, 0.0], &[1.0], &[u], &mut z, &mut a);
+            assert_eq!(a[0], expected, "u = {u}");
+        }
+        let gaussian = PolicyClass::new(PolicyKind::Gaussian, 1, continuous(1), false).unwrap();
+        // μ = 0.5, σ = e^0 = 1, ε = 0.25.
+        gaussian.act(&[0.5, 0.0], &[1.0], &[0.25], &mut z[..1], &mut a);
+        assert_eq!(a[0], 0.75);
+    }
+
+    #[test]
+    fn files_round_trip_and_bad_files_name_the_field() {
+        let class = PolicyClass::new(PolicyKind::Gaussian, 2, continuous(2), true).unwrap();
+        let theta: Vec<f64> = (0..class.param_count()).map(|i| i as f64 * 0.1).collect();
+        let file = class.to_file(&theta, "pendulum");
+        assert_eq!(class.params_from_file(&file).unwrap(), theta);
+
+        let mut short = file.clone();
+        short.weights[1].pop();
+        let err = class.params_from_file(&short).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "field `weights[1]` has length 1, expected 2"
+        );
+
+        let mut nan = file.clone();
+        nan.bias = Some(vec![0.0, f64::NAN]);
+        let err = class.params_from_file(&nan).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "field `bias` holds the non-finite number NaN"
+        );
+
+        let mut no_std = file;
+        no_std.log_std = None;
+        let err = class.params_from_file(&no_std).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "a gaussian policy needs the field `log_std`"
+        );
+    }
+}

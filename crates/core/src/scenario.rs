@@ -1,0 +1,397 @@
+//! Scenarios: the random numbers of PEGASUS, fixed in advance.
+//!
+//! Scenario `i` of a [`ScenarioSet`] owns two ChaCha8 streams keyed by the set's seed,
+//! one for the environment and one for the policy's own action noise. Its numbers
+//! depend only on (seed, split, i, channel, position), never on which process draws
+//! them or in which order scenarios are visited, so any worker can regenerate any
+//! scenario and a slice `[a, b)` is all it needs to be told.
+//!
+//! # Draw order (stable: changing it changes every objective value)
+//!
+//! Every draw consumes exactly one `u64` of its stream, `x`:
+//! - a uniform is `(x >> 11) · 2⁻⁵³`, in `[0, 1)`;
+//! - a standard normal is `Φ⁻¹(((x >> 11) + ½) · 2⁻⁵³)`, with `Φ⁻¹` from AS 241.
+//!
+//! On the environment channel the first `R` numbers are the reset draws (uniforms,
+//! then normals), and step `t` uses numbers `R + t·P .. R + (t+1)·P` (its `P` uniforms
+//! first, then its normals). The policy channel has no reset draws; step `t` uses
+//! numbers `t·Q .. (t+1)·Q`. Number `k` of a stream sits at ChaCha word `2k`.
+//!
+//! Stream ids: bit 63 is the split (0 training, 1 held-out), bit 62 the channel
+//! (0 environment, 1 policy), bits 0–61 the scenario index. Training and held-out
+//! scenarios of one seed are therefore disjoint by construction.
+
+use std::fmt;
+use std::ops::Range;
+
+use rand_chacha::ChaCha8Rng;
+use rand_core::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::normal::standard_normal_quantile;
+
+/// Which family of scenarios a set belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    /// The scenarios an optimizer sees.
+    Training,
+    /// Scenarios kept apart to measure how much the optimum overfits the training set.
+    Heldout,
+}
+
+/// Whose numbers a stream holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Channel {
+    /// Disturbances and the initial state, consumed by the simulator.
+    Environment,
+    /// Action noise of a stochastic policy.
+    Policy,
+}
+
+/// How many numbers of each kind one reset or one step consumes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Draws {
+    /// Uniforms on `[0, 1)`, drawn first.
+    pub uniforms: usize,
+    /// Standard normals, drawn after the uniforms.
+    pub normals: usize,
+}
+
+impl Draws {
+    /// No draws at all.
+    pub const NONE: Draws = Draws {
+        uniforms: 0,
+        normals: 0,
+    };
+
+    /// `n` uniforms.
+    pub const fn uniforms(n: usize) -> Draws {
+        Draws {
+            uniforms: n,
+            normals: 0,
+        }
+    }
+
+    /// `n` standard normals.
+    pub const fn normals(n: usize) -> Draws {
+        Draws {
+            uniforms: 0,
+            normals: n,
+        }
+    }
+
+    /// Numbers consumed in all.
+    pub const fn total(self) -> usize {
+        self.uniforms + self.normals
+    }
+
+    /// The draws that make every disturbance zero: normals at 0, uniforms at ½ (the
+    /// centre of a symmetric interval). Used for the noiseless transition.
+    pub fn neutral(self) -> Vec<f64> {
+        let mut values = vec![0.5; self.uniforms];
+        values.resize(self.total(), 0.0);
+        values
+    }
+}
+
+/// `count` scenarios from one seed, in one split.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct ScenarioSet {
+    /// Keys every stream of the set.
+    pub seed: u64,
+    /// Training or held-out.
+    pub split: Split,
+    /// How many scenarios; they are numbered `0..count`.
+    pub count: usize,
+}
+
+impl fmt::Display for ScenarioSet {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let split = match self.split {
+            Split::Training => "training",
+            Split::Heldout => "held-out",
+        };
+        write!(f, "{} {split} scenarios of seed {}", self.count, self.seed)
+    }
+}
+
+const TWO_POW_MINUS_53: f64 = 1.0 / (1u64 << 53) as f64;
+
+/// A uniform on `[0, 1)` from one stream number.
+#[inline(always)]
+fn uniform(x: u64) -> f64 {
+    (x >> 11) as f64 * TWO_POW_MINUS_53
+}
+
+/// A standard normal from one stream number, by inversion.
+#[inline(always)]
+fn normal(x: u64) -> f64 {
+    standard_normal_quantile(((x >> 11) as f64 + 0.5) * TWO_POW_MINUS_53)
+}
+
+impl ScenarioSet {
+    /// The training scenarios of `seed`.
+    pub fn training(seed: u64, count: usize) -> ScenarioSet {
+        ScenarioSet {
+            seed,
+            split: Split::Training,
+            count,
+        }
+    }
+
+    /// The held-out scenarios of `seed`, disjoint from its training scenarios.
+    pub fn heldout(seed: u64, count: usize) -> ScenarioSet {
+        ScenarioSet {
+            seed,
+            split: Split::Heldout,
+            count,
+        }
+    }
+
+    /// The generator of one stream, positioned at its first number.
+    fn stream(&self, index: usize, channel: Channel) -> ChaCha8Rng {
+        let mut key = [0u8; 32];
+        key[..8].copy_from_slice(&self.seed.to_le_bytes());
+        key[8..].copy_from_slice(b"pegasus-scenario-stream!");
+        let mut rng = ChaCha8Rng::from_seed(key);
+        let split_bit = match self.split {
+            Split::Training => 0,
+            Split::Heldout => 1u64 << 63,
+        };
+        let channel_bit = match channel {
+            Channel::Environment => 0,
+            Channel::Policy => 1u64 << 62,
+        };
+        debug_assert!((index as u64) < 1 << 62, "scenario index out of range");
+        rng.set_stream(split_bit | channel_bit | index as u64);
+        rng
+    }
+
+    /// Number `k` of a stream by random access, as a uniform or normal draw. This is
+    /// the definition the sequential [`NoiseTape`] must agree with.
+    pub fn draw_at(&self, index: usize, channel: Channel, k: u64, is_normal: bool) -> f64 {
+        let mut rng = self.stream(index, channel);
+        rng.set_word_pos(2 * u128::from(k));
+        let x = rng.next_u64();
+        if is_normal { normal(x) } else { uniform(x) }
+    }
+
+    /// The noise of scenario `index` for a simulator with the given reset and step
+    /// draws and a policy with `policy_step` draws per step, over at most `horizon`
+    /// steps. Steps are generated lazily, as rollouts reach them.
+    pub fn noise(
+        &self,
+        index: usize,
+        reset: Draws,
+        env_step: Draws,
+        policy_step: Draws,
+        horizon: usize,
+    ) -> ScenarioNoise {
+        let mut env_rng = self.stream(index, Channel::Environment);
+        let mut reset_values = Vec::with_capacity(reset.total());
+        push_draws(&mut env_rng, reset, &mut reset_values);
+        ScenarioNoise {
+            reset: reset_values,
+            env: NoiseTape::new(env_rng, env_step, horizon),
+            policy: NoiseTape::new(self.stream(index, Channel::Policy), policy_step, horizon),
+        }
+    }
+}
+
+/// `count` scenarios cut into `parts` contiguous slices whose sizes differ by at most
+/// one; the slices of backends and workers. Empty slices are left out.
+pub fn slices(count: usize, parts: usize) -> Vec<Range<usize>> {
+    let parts = parts.max(1);
+    (0..parts)
+        .map(|p| p * count / parts..(p + 1) * count / parts)
+        .filter(|r| !r.is_empty())
+        .collect()
+}
+
+fn push_draws(rng: &mut ChaCha8Rng, draws: Draws, out: &mut Vec<f64>) {
+    for _ in 0..draws.uniforms {
+        out.push(uniform(rng.next_u64()));
+    }
+    for _ in 0..draws.normals {
+        out.push(normal(rng.next_u64()));
+    }
+}
+
+/// One stream's per-step numbers, generated in order and kept, so that all the
+/// candidates of a batch (and, within the memory budget, all later batches) replay
+/// the same numbers without drawing them again.
+#[derive(Clone, Debug)]
+pub struct NoiseTape {
+    rng: ChaCha8Rng,
+    per_step: Draws,
+    horizon: usize,
+    steps_filled: usize,
+    values: Vec<f64>,
+}
+
+impl NoiseTape {
+    fn new(rng: ChaCha8Rng, per_step: Draws, horizon: usize) -> NoiseTape {
+        NoiseTape {
+            rng,
+            per_step,
+            horizon,
+            steps_filled: if per_step.total() == 0 { horizon } else { 0 },
+            values: Vec::new(),
+        }
+    }
+
+    /// The numbers of step `t` (`t` below the horizon).
+    #[inline(always)]
+    pub fn step(&mut self, t: usize) -> &[f64] {
+        if t >= self.steps_filled {
+            self.fill_through(t);
+        }
+        let width = self.per_step.total();
+        &self.values[t * width..(t + 1) * width]
+    }
+
+    /// Generates steps up to and including `t`, growing geometrically so a long
+    /// rollout costs few reallocations, but never past the horizon.
+    #[cold]
+    fn fill_through(&mut self, t: usize) {
+        assert!(
+            t < self.horizon,
+            "step {t} is past the horizon {}",
+            self.horizon
+        );
+        let target = (t + 1).max(2 * self.steps_filled).max(64).min(self.horizon);
+        self.values
+            .reserve((target - self.steps_filled) * self.per_step.total());
+        for _ in self.steps_filled..target {
+            push_draws(&mut self.rng, self.per_step, &mut self.values);
+        }
+        self.steps_filled = target;
+    }
+
+    /// Bytes held by the generated numbers.
+    pub fn bytes(&self) -> usize {
+        self.values.capacity() * size_of::<f64>()
+    }
+}
+
+/// Everything random about one scenario: the reset draws and the two step tapes.
+#[derive(Clone, Debug)]
+pub struct ScenarioNoise {
+    reset: Vec<f64>,
+    env: NoiseTape,
+    policy: NoiseTape,
+}
+
+impl ScenarioNoise {
+    /// The simulator's reset draws.
+    pub fn reset(&self) -> &[f64] {
+        &self.reset
+    }
+
+    /// Both tapes, for one step of a rollout: `(environment, policy)`.
+    #[inline(always)]
+    pub fn tapes(&mut self) -> (&mut NoiseTape, &mut NoiseTape) {
+        (&mut self.env, &mut self.policy)
+    }
+
+    /// Bytes held by this scenario's numbers.
+    pub fn bytes(&self) -> usize {
+        self.reset.capacity() * size_of::<f64>() + self.env.bytes() + self.policy.bytes()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RESET: Draws = Draws {
+        uniforms: 3,
+        normals: 1,
+    };
+    const STEP: Draws = Draws {
+        uniforms: 1,
+        normals: 2,
+    };
+
+    #[test]
+    fn the_tape_agrees_with_random_access() {
+        let set = ScenarioSet::training(7, 100);
+        for index in [0, 1, 99] {
+            let mut noise = set.noise(index, RESET, STEP, Draws::uniforms(1), 300);
+            for (k, &value) in noise.reset().to_vec().iter().enumerate() {
+                let expected = set.draw_at(index, Channel::Environment, k as u64, k >= 3);
+                assert_eq!(value.to_bits(), expected.to_bits());
+            }
+            // Visit steps out of order: later ones first, then earlier ones.
+            for t in [250, 3, 0, 299, 64, 65] {
+                let (env, policy) = noise.tapes();
+                let env_step = env.step(t).to_vec();
+                for (j, &value) in env_step.iter().enumerate() {
+                    let k = (RESET.total() + t * STEP.total() + j) as u64;
+                    let expected = set.draw_at(index, Channel::Environment, k, j >= 1);
+                    assert_eq!(value.to_bits(), expected.to_bits(), "step {t} draw {j}");
+                }
+                let expected = set.draw_at(index, Channel::Policy, t as u64, false);
+                assert_eq!(policy.step(t)[0].to_bits(), expected.to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn scenarios_splits_and_seeds_are_distinct_streams() {
+        let first = |set: ScenarioSet, index| set.draw_at(index, Channel::Environment, 0, false);
+        let training = ScenarioSet::training(1, 10);
+        assert_ne!(first(training, 0), first(training, 1));
+        assert_ne!(first(training, 0), first(ScenarioSet::heldout(1, 10), 0));
+        assert_ne!(first(training, 0), first(ScenarioSet::training(2, 10), 0));
+        assert_ne!(
+            training.draw_at(0, Channel::Environment, 0, false),
+            training.draw_at(0, Channel::Policy, 0, false)
+        );
+    }
+
+    #[test]
+    fn the_set_size_does_not_change_a_scenario() {
+        let a = ScenarioSet::training(5, 10).draw_at(3, Channel::Environment, 17, true);
+        let b = ScenarioSet::training(5, 10_000).draw_at(3, Channel::Environment, 17, true);
+        assert_eq!(a.to_bits(), b.to_bits());
+    }
+
+    #[test]
+    fn draws_have_the_right_distributions() {
+        let set = ScenarioSet::training(11, 1);
+        let n = 200_000;
+        let mut noise = set.noise(0, Draws::NONE, STEP, Draws::NONE, n);
+        let (mut sum_u, mut sum_z, mut sum_z2, mut sum_z4) = (0.0, 0.0, 0.0, 0.0);
+        for t in 0..n {
+            let (env, _) = noise.tapes();
+            let step = env.step(t);
+            assert!((0.0..1.0).contains(&step[0]));
+            sum_u += step[0];
+            for &z in &step[1..] {
+                sum_z += z;
+                sum_z2 += z * z;
+                sum_z4 += z * z * z * z;
+            }
+        }
+        let normals = (2 * n) as f64;
+        // Means and moments within about four standard errors.
+        assert!((sum_u / n as f64 - 0.5).abs() < 4.0 * (1.0 / 12.0 / n as f64).sqrt());
+        assert!((sum_z / normals).abs() < 4.0 / normals.sqrt());
+        assert!((sum_z2 / normals - 1.0).abs() < 4.0 * (2.0 / normals).sqrt());
+        assert!((sum_z4 / normals - 3.0).abs() < 4.0 * (96.0 / normals).sqrt());
+    }
+
+    #[test]
+    fn slices_cover_the_set_in_order() {
+        assert_eq!(slices(10, 3), vec![0..3, 3..6, 6..10]);
+        assert_eq!(slices(2, 4), vec![0..1, 1..2]);
+        assert_eq!(slices(5, 1), vec![0..5]);
+    }
+
+    #[test]
+    fn neutral_draws_centre_uniforms_and_zero_normals() {
+        assert_eq!(STEP.neutral(), vec![0.5, 0.0, 0.0]);
+    }
+}

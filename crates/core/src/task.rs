@@ -1,0 +1,274 @@
+//! A task: simulator + policy class + horizon, and the kernel that turns a batch of
+//! candidate parameter vectors and a range of scenarios into payoffs.
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use crate::policy::PolicyClass;
+use crate::rollout::{Horizon, Workspace, rollout};
+use crate::scenario::{ScenarioNoise, ScenarioSet};
+use crate::simulator::Simulator;
+
+/// A simulator behind a pointer, with its payoff kernel compiled for its own type:
+/// the virtual call happens once per batch, the per-step calls are inlined.
+/// Every [`Simulator`] is an `Environment`.
+pub trait Environment: Send + Sync {
+    /// The simulator itself.
+    fn simulator(&self) -> &dyn Simulator;
+
+    /// Fills `out` with the payoffs of every candidate on every scenario of `range`,
+    /// candidate-major (`out[c · range.len() + (j − range.start)]`). Returns the steps
+    /// simulated. See [`Task::payoffs`].
+    fn payoffs(
+        &self,
+        task: &Task,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        range: Range<usize>,
+        cache: &mut NoiseCache,
+        out: &mut [f64],
+    ) -> u64;
+}
+
+impl<S: Simulator + 'static> Environment for S {
+    fn simulator(&self) -> &dyn Simulator {
+        self
+    }
+
+    fn payoffs(
+        &self,
+        task: &Task,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        range: Range<usize>,
+        cache: &mut NoiseCache,
+        out: &mut [f64],
+    ) -> u64 {
+        payoffs_of(self, task, scenarios, thetas, range, cache, out)
+    }
+}
+
+/// Why a task could not be put together.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum TaskError {
+    /// The policy class was built for other dimensions.
+    #[error("the policy takes {policy} inputs but {env} observes {observed}")]
+    ObservationMismatch {
+        /// Environment id.
+        env: &'static str,
+        /// The policy's input dimension.
+        policy: usize,
+        /// The environment's observation dimension.
+        observed: usize,
+    },
+    /// The policy class was built for another action space.
+    #[error("the policy was built for other actions than those of {env}")]
+    ActionMismatch {
+        /// Environment id.
+        env: &'static str,
+    },
+    /// Horizon of zero steps.
+    #[error("the horizon must be at least 1 step")]
+    ZeroHorizon,
+    /// Discount outside `(0, 1]`.
+    #[error("the discount must lie in (0, 1], not {0}")]
+    BadDiscount(f64),
+}
+
+/// Everything that defines the payoff of θ on a scenario, except the scenario.
+#[derive(Clone)]
+pub struct Task {
+    env: Arc<dyn Environment>,
+    policy: PolicyClass,
+    horizon: Horizon,
+}
+
+impl std::fmt::Debug for Task {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Task")
+            .field("env", &self.env.simulator().id())
+            .field("policy", &self.policy)
+            .field("horizon", &self.horizon)
+            .finish()
+    }
+}
+
+impl Task {
+    /// A task, checking that the policy fits the environment.
+    pub fn new(
+        env: Arc<dyn Environment>,
+        policy: PolicyClass,
+        horizon: Horizon,
+    ) -> Result<Task, TaskError> {
+        let sim = env.simulator();
+        if policy.input_dim() != sim.observation_dim() {
+            return Err(TaskError::ObservationMismatch {
+                env: sim.id(),
+                policy: policy.input_dim(),
+                observed: sim.observation_dim(),
+            });
+        }
+        if *policy.action_space() != sim.action_space() {
+            return Err(TaskError::ActionMismatch { env: sim.id() });
+        }
+        if horizon.steps == 0 {
+            return Err(TaskError::ZeroHorizon);
+        }
+        if !(horizon.discount > 0.0 && horizon.discount <= 1.0) {
+            return Err(TaskError::BadDiscount(horizon.discount));
+        }
+        Ok(Task {
+            env,
+            policy,
+            horizon,
+        })
+    }
+
+    /// The simulator.
+    pub fn simulator(&self) -> &dyn Simulator {
+        self.env.simulator()
+    }
+
+    /// The policy class.
+    pub fn policy(&self) -> &PolicyClass {
+        &self.policy
+    }
+
+    /// Horizon and discount.
+    pub fn horizon(&self) -> Horizon {
+        self.horizon
+    }
+
+    /// Length of one candidate θ.
+    pub fn dim(&self) -> usize {
+        self.policy.param_count()
+    }
+
+    /// Bytes of noise one scenario holds once its rollouts reached the horizon.
+    pub fn noise_bytes_per_scenario(&self) -> usize {
+        let sim = self.simulator();
+        let per_step = sim.step_draws().total() + self.policy.step_draws().total();
+        (sim.reset_draws().total() + self.horizon.steps * per_step) * size_of::<f64>()
+    }
+
+    /// The payoffs of the candidates `thetas` (`K × dim`, row after row) on the
+    /// scenarios `range` of `scenarios`, into `out` (`K × range.len()`, candidate-major).
+    /// Returns the number of steps simulated.
+    ///
+    /// Each scenario's noise is drawn once and replayed for all K candidates; `cache`
+    /// keeps it for later batches when it fits its budget. Payoffs depend only on
+    /// (task, θ, scenario), never on the range they were computed in.
+    ///
+    /// # Panics
+    /// If `thetas` is not a whole number of candidates, `out` has the wrong length or
+    /// `range` reaches past the set: evaluators check these before calling.
+    pub fn payoffs(
+        &self,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        range: Range<usize>,
+        cache: &mut NoiseCache,
+        out: &mut [f64],
+    ) -> u64 {
+        self.env.payoffs(self, scenarios, thetas, range, cache, out)
+    }
+}
+
+fn payoffs_of<S: Simulator>(
+    sim: &S,
+    task: &Task,
+    scenarios: &ScenarioSet,
+    thetas: &[f64],
+    range: Range<usize>,
+    cache: &mut NoiseCache,
+    out: &mut [f64],
+) -> u64 {
+    let dim = task.dim();
+    assert!(
+        dim > 0 && thetas.len().is_multiple_of(dim),
+        "a batch is K × {dim} numbers"
+    );
+    let len = range.len();
+    assert_eq!(out.len(), thetas.len() / dim * len, "payoff buffer size");
+    assert!(range.end <= scenarios.count, "range past the scenario set");
+
+    let policy = &task.policy;
+    let mut workspace = Workspace::new(sim, policy);
+    let mut steps = 0u64;
+    let mut run = |j: usize, noise: &mut ScenarioNoise| {
+        for (c, theta) in thetas.chunks_exact(dim).enumerate() {
+            let episode = rollout(sim, policy, theta, noise, task.horizon, &mut workspace);
+            out[c * len + (j - range.start)] = episode.payoff;
+            steps += episode.steps as u64;
+        }
+    };
+    let draw = |j: usize| {
+        scenarios.noise(
+            j,
+            sim.reset_draws(),
+            sim.step_draws(),
+            policy.step_draws(),
+            task.horizon.steps,
+        )
+    };
+    let bytes = len * task.noise_bytes_per_scenario();
+    match cache.hold(scenarios, range.clone(), bytes) {
+        Some(held) => {
+            for (slot, j) in held.iter_mut().zip(range.clone()) {
+                run(j, slot.get_or_insert_with(|| draw(j)));
+            }
+        }
+        None => {
+            for j in range.clone() {
+                run(j, &mut draw(j));
+            }
+        }
+    }
+    steps
+}
+
+/// Keeps the noise of one scenario range between batches, if it fits a byte budget.
+///
+/// Every candidate of every batch replays the same scenarios, so drawing their
+/// numbers once per run rather than once per batch saves the generator's work; the
+/// budget bounds the memory this takes. Over budget, noise is drawn once per batch
+/// and scenario and shared by the batch's candidates.
+#[derive(Debug, Default)]
+pub struct NoiseCache {
+    budget: usize,
+    held: Option<(ScenarioSet, Range<usize>, Vec<Option<ScenarioNoise>>)>,
+}
+
+impl NoiseCache {
+    /// A cache that keeps at most `budget` bytes of noise (0 keeps nothing).
+    pub fn new(budget: usize) -> NoiseCache {
+        NoiseCache { budget, held: None }
+    }
+
+    /// The slots for `range` of `set` if `bytes` fit the budget, replacing whatever
+    /// was held for another range.
+    fn hold(
+        &mut self,
+        set: &ScenarioSet,
+        range: Range<usize>,
+        bytes: usize,
+    ) -> Option<&mut [Option<ScenarioNoise>]> {
+        if bytes > self.budget {
+            return None;
+        }
+        let matches = matches!(&self.held, Some((s, r, _)) if s == set && *r == range);
+        if !matches {
+            let slots = (0..range.len()).map(|_| None).collect();
+            self.held = Some((*set, range, slots));
+        }
+        self.held.as_mut().map(|(_, _, slots)| slots.as_mut_slice())
+    }
+
+    /// Bytes of noise currently held.
+    pub fn bytes(&self) -> usize {
+        self.held.as_ref().map_or(0, |(_, _, slots)| {
+            slots.iter().flatten().map(ScenarioNoise::bytes).sum()
+        })
+    }
+}

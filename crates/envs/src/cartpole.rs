@@ -1,0 +1,144 @@
+//! CartPole-v1: a pole hinged on a cart that is pushed left or right.
+//!
+//! Source: gymnasium 1.4.0 `classic_control/cartpole.py` (itself from Sutton's C
+//! code), after Barto, Sutton & Anderson, "Neuronlike adaptive elements that can solve
+//! difficult learning control problems", IEEE SMC 1983; the equations of motion are
+//! Florian's corrected derivation, "Correct equations for the dynamics of the
+//! cart-pole system" (2007). With the noise at zero every transition is gymnasium's.
+//!
+//! | state | meaning              | unit  | episode ends beyond |
+//! |-------|----------------------|-------|---------------------|
+//! | 0 `x` | cart position        | m     | ±2.4                |
+//! | 1 `ẋ` | cart velocity        | m/s   |                     |
+//! | 2 `θ` | pole angle, 0 upright| rad   | ±12° (0.2095)       |
+//! | 3 `θ̇` | pole angular velocity| rad/s |                     |
+//!
+//! The policy observes the whole state (as float64; gymnasium hands out float32).
+//! Actions: 0 pushes left, 1 pushes right, with 10 N. Reward +1 every step, the last
+//! one included; 500 steps.
+//!
+//! Noise (PEGASUS disturbances, drawn from the scenario):
+//! - reset: 4 uniforms, each state component `U(−r, r)` with `r = initial_range`
+//!   (0.05, as gymnasium);
+//! - step: 1 normal `ε`, a wind gust adding `wind_std · ε` newtons (default 1 N) to
+//!   the push. With `wind_std = 0` the task is gymnasium's deterministic one.
+
+use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
+use serde::Deserialize;
+
+/// Settable parameters (`--env-config`).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CartPoleConfig {
+    /// Standard deviation of the wind gust force, N.
+    pub wind_std: f64,
+    /// Half-width of the uniform initial state, in each component's unit.
+    pub initial_range: f64,
+}
+
+impl Default for CartPoleConfig {
+    fn default() -> Self {
+        CartPoleConfig {
+            wind_std: 1.0,
+            initial_range: 0.05,
+        }
+    }
+}
+
+/// CartPole-v1 with wind gusts.
+#[derive(Clone, Debug)]
+pub struct CartPole {
+    config: CartPoleConfig,
+}
+
+const GRAVITY: f64 = 9.8; // m/s²
+const MASS_CART: f64 = 1.0; // kg
+const MASS_POLE: f64 = 0.1; // kg
+const TOTAL_MASS: f64 = MASS_POLE + MASS_CART;
+const HALF_LENGTH: f64 = 0.5; // m, half the pole's length
+const POLE_MASS_LENGTH: f64 = MASS_POLE * HALF_LENGTH;
+const FORCE_MAG: f64 = 10.0; // N
+const TAU: f64 = 0.02; // s between state updates
+const X_THRESHOLD: f64 = 2.4; // m
+const THETA_THRESHOLD: f64 = 12.0 * 2.0 * std::f64::consts::PI / 360.0; // rad
+
+impl CartPole {
+    /// CartPole with the given disturbance settings.
+    pub fn new(config: CartPoleConfig) -> Result<CartPole, String> {
+        crate::check_non_negative("wind_std", config.wind_std)?;
+        crate::check_non_negative("initial_range", config.initial_range)?;
+        Ok(CartPole { config })
+    }
+}
+
+impl Simulator for CartPole {
+    fn id(&self) -> &'static str {
+        "cartpole"
+    }
+
+    fn state_dim(&self) -> usize {
+        4
+    }
+
+    fn observation_dim(&self) -> usize {
+        4
+    }
+
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Discrete(2)
+    }
+
+    fn default_horizon(&self) -> usize {
+        500
+    }
+
+    fn reset_draws(&self) -> Draws {
+        Draws::uniforms(4)
+    }
+
+    fn step_draws(&self) -> Draws {
+        Draws::normals(1)
+    }
+
+    fn reset(&self, noise: &[f64], state: &mut [f64]) {
+        let r = self.config.initial_range;
+        for (s, u) in state.iter_mut().zip(noise) {
+            *s = -r + 2.0 * r * u;
+        }
+    }
+
+    fn observe(&self, state: &[f64], observation: &mut [f64]) {
+        observation.copy_from_slice(state);
+    }
+
+    #[inline(always)]
+    fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
+        let [x, x_dot, theta, theta_dot] = <[f64; 4]>::try_from(&*state).expect("state of 4");
+        let push = if action[0] == 1.0 {
+            FORCE_MAG
+        } else {
+            -FORCE_MAG
+        };
+        let force = push + self.config.wind_std * noise[0];
+        let (sin_theta, cos_theta) = theta.sin_cos();
+
+        let temp = (force + POLE_MASS_LENGTH * (theta_dot * theta_dot) * sin_theta) / TOTAL_MASS;
+        let theta_acc = (GRAVITY * sin_theta - cos_theta * temp)
+            / (HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * (cos_theta * cos_theta) / TOTAL_MASS));
+        let x_acc = temp - POLE_MASS_LENGTH * theta_acc * cos_theta / TOTAL_MASS;
+
+        // Euler: positions advance with the old velocities.
+        let x = x + TAU * x_dot;
+        let x_dot = x_dot + TAU * x_acc;
+        let theta = theta + TAU * theta_dot;
+        let theta_dot = theta_dot + TAU * theta_acc;
+        state.copy_from_slice(&[x, x_dot, theta, theta_dot]);
+
+        let terminated = !(-X_THRESHOLD..=X_THRESHOLD).contains(&x)
+            || !(-THETA_THRESHOLD..=THETA_THRESHOLD).contains(&theta);
+        Transition {
+            reward: 1.0,
+            terminated,
+        }
+    }
+}

@@ -1,0 +1,128 @@
+//! The simulators of pegasus-farm, one file each, and the registry that builds them
+//! from an id and an optional JSON configuration.
+//!
+//! Every simulator is a deterministic function of (state, action, the scenario's
+//! draws); see [`pegasus_core::Simulator`]. Each file opens with its source, its
+//! state and action tables, its noise model and its defaults.
+//!
+//! ```
+//! let env = pegasus_envs::build("cartpole", None).unwrap();
+//! assert_eq!(env.simulator().observation_dim(), 4);
+//! let Err(err) = pegasus_envs::build("cartpol", None) else { panic!("no such env") };
+//! assert!(err.to_string().starts_with("unknown environment `cartpol`"));
+//! ```
+
+#![deny(missing_docs)]
+
+mod cartpole;
+mod pendulum;
+
+use std::sync::Arc;
+
+use pegasus_core::Environment;
+use serde::de::DeserializeOwned;
+
+pub use cartpole::{CartPole, CartPoleConfig};
+pub use pendulum::{Pendulum, PendulumConfig};
+
+/// One line of the registry.
+#[derive(Clone, Copy, Debug)]
+pub struct EnvInfo {
+    /// The id used on the command line.
+    pub id: &'static str,
+    /// What it is, in a few words.
+    pub summary: &'static str,
+    /// Whether its default linear policy has an offset (a pure gain otherwise).
+    pub default_bias: bool,
+}
+
+/// Every environment, in the order `pegasus envs` lists them.
+pub const ENVIRONMENTS: &[EnvInfo] = &[
+    EnvInfo {
+        id: "cartpole",
+        summary: "CartPole-v1 (gymnasium 1.4.0) with wind gusts",
+        default_bias: true,
+    },
+    EnvInfo {
+        id: "pendulum",
+        summary: "Pendulum-v1 (gymnasium 1.4.0) with a disturbance torque",
+        default_bias: true,
+    },
+];
+
+/// Why an environment could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EnvError {
+    /// No environment has this id.
+    #[error("unknown environment `{id}` (known: {known})")]
+    Unknown {
+        /// The id asked for.
+        id: String,
+        /// The ids there are, comma-separated.
+        known: String,
+    },
+    /// The configuration does not fit the environment.
+    #[error("bad configuration for {env}: {message}")]
+    Config {
+        /// The environment id.
+        env: &'static str,
+        /// What is wrong, naming the field.
+        message: String,
+    },
+}
+
+/// The registry entry for `id`.
+pub fn info(id: &str) -> Result<&'static EnvInfo, EnvError> {
+    ENVIRONMENTS
+        .iter()
+        .find(|e| e.id == id)
+        .ok_or_else(|| EnvError::Unknown {
+            id: id.to_string(),
+            known: ENVIRONMENTS
+                .iter()
+                .map(|e| e.id)
+                .collect::<Vec<_>>()
+                .join(", "),
+        })
+}
+
+/// Builds environment `id`, with `config` (a JSON object of its parameters) over
+/// its defaults.
+pub fn build(
+    id: &str,
+    config: Option<&serde_json::Value>,
+) -> Result<Arc<dyn Environment>, EnvError> {
+    let info = info(id)?;
+    let env = info.id;
+    let bad = |message: String| EnvError::Config { env, message };
+    Ok(match env {
+        "cartpole" => Arc::new(CartPole::new(parse(env, config)?).map_err(bad)?),
+        "pendulum" => Arc::new(Pendulum::new(parse(env, config)?).map_err(bad)?),
+        _ => unreachable!("every registry entry is built above"),
+    })
+}
+
+fn parse<C: DeserializeOwned + Default>(
+    env: &'static str,
+    config: Option<&serde_json::Value>,
+) -> Result<C, EnvError> {
+    match config {
+        None => Ok(C::default()),
+        Some(value) => C::deserialize(value).map_err(|e| EnvError::Config {
+            env,
+            message: e.to_string(),
+        }),
+    }
+}
+
+/// Refuses negative or non-finite scales, naming the field.
+fn check_non_negative(field: &str, value: f64) -> Result<(), String> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "`{field}` must be a finite number ≥ 0, not {value}"
+        ))
+    }
+}

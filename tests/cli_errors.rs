@@ -1,0 +1,198 @@
+//! Bad input exits non-zero with one line on stderr that names what was wrong.
+
+use crate::common::{Scratch, run, run_with_input};
+
+/// Asserts a failed run whose stderr is a single line containing `needle`.
+fn assert_user_error(output: std::process::Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success(),
+        "expected failure, stderr: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "a panic: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(needle), "`{needle}` not in: {stderr}");
+}
+
+const CARTPOLE_POLICY: &str = r#"{"kind": "linear", "input_dim": 4, "output_dim": 1,
+    "weights": [[0.0, 0.5, 1.0, 4.0]], "bias": [0.0]}"#;
+
+fn eval_args<'a>(policy: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "eval",
+        "--env",
+        "cartpole",
+        "--policy",
+        policy,
+        "--scenarios",
+        "8",
+        "--seed",
+        "1",
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
+#[test]
+fn unknown_environment() {
+    let dir = Scratch::new("unknown-env");
+    let policy = dir.write("p.json", CARTPOLE_POLICY);
+    let mut args = eval_args(&policy, &[]);
+    args[2] = "cartpol";
+    assert_user_error(run(&args), "unknown environment `cartpol`");
+    assert_user_error(
+        run_with_input(&["sim", "step", "--env", "nope"], ""),
+        "unknown environment `nope`",
+    );
+}
+
+#[test]
+fn malformed_policy_file() {
+    let dir = Scratch::new("malformed");
+    let policy = dir.write("p.json", r#"{"kind": "linear", "input_dim": 4,"#);
+    assert_user_error(run(&eval_args(&policy, &[])), "p.json is malformed");
+    let policy = dir.write("q.json", r#"{"kind": "quadratic", "input_dim": 4}"#);
+    assert_user_error(run(&eval_args(&policy, &[])), "unknown variant `quadratic`");
+    assert_user_error(
+        run(&eval_args("/nonexistent/p.json", &[])),
+        "cannot read policy file",
+    );
+}
+
+#[test]
+fn wrong_dimensions() {
+    let dir = Scratch::new("dims");
+    let policy = dir.write(
+        "p.json",
+        r#"{"kind": "linear", "input_dim": 4, "output_dim": 1, "weights": [[1, 2, 3]], "bias": [0]}"#,
+    );
+    assert_user_error(
+        run(&eval_args(&policy, &[])),
+        "field `weights[0]` has length 3, expected 4",
+    );
+    let policy = dir.write(
+        "q.json",
+        r#"{"kind": "linear", "input_dim": 3, "output_dim": 1, "weights": [[1, 2, 3]], "bias": [0]}"#,
+    );
+    assert_user_error(
+        run(&eval_args(&policy, &[])),
+        "field `input_dim` has length 3, expected 4",
+    );
+    assert_user_error(
+        run_with_input(
+            &["sim", "step", "--env", "cartpole"],
+            r#"{"state": [0, 0, 0], "action": 1}"#,
+        ),
+        "stdin line 1: state has 3 numbers, cartpole expects 4",
+    );
+    assert_user_error(
+        run_with_input(
+            &["sim", "step", "--env", "cartpole"],
+            r#"{"state": [0, 0, 0, 0], "action": 2}"#,
+        ),
+        "action 2 is not one of the 2 discrete actions",
+    );
+    assert_user_error(
+        run_with_input(
+            &["sim", "step", "--env", "pendulum"],
+            r#"{"state": [0, 0], "action": [1, 2]}"#,
+        ),
+        "action has 2 numbers, expected 1",
+    );
+}
+
+#[test]
+fn negative_or_zero_counts() {
+    let dir = Scratch::new("counts");
+    let policy = dir.write("p.json", CARTPOLE_POLICY);
+    let mut args = eval_args(&policy, &[]);
+    args[6] = "-5";
+    assert_user_error(
+        run(&args),
+        "'--scenarios <M>': -5 is not a count of at least 1",
+    );
+    args[6] = "0";
+    assert_user_error(run(&args), "0 is not a count of at least 1");
+    assert_user_error(run(&eval_args(&policy, &["--horizon", "-1"])), "--horizon");
+    assert_user_error(run(&eval_args(&policy, &["--workers", "0"])), "--workers");
+}
+
+#[test]
+fn non_finite_numbers() {
+    let dir = Scratch::new("non-finite");
+    let policy = dir.write(
+        "p.json",
+        r#"{"kind": "linear", "input_dim": 4, "output_dim": 1, "weights": [[1e999, 0, 0, 0]], "bias": [0]}"#,
+    );
+    assert_user_error(run(&eval_args(&policy, &[])), "p.json is malformed");
+    let good = dir.write("good.json", CARTPOLE_POLICY);
+    assert_user_error(
+        run(&eval_args(&good, &["--discount", "NaN"])),
+        "discount must lie in (0, 1], not NaN",
+    );
+    assert_user_error(run(&eval_args(&good, &["--discount", "1.5"])), "not 1.5");
+    assert_user_error(
+        run_with_input(
+            &["sim", "step", "--env", "cartpole"],
+            r#"{"state": [0, 0, 1e999, 0], "action": 1}"#,
+        ),
+        "stdin line 1",
+    );
+}
+
+#[test]
+fn bad_environment_config() {
+    let dir = Scratch::new("env-config");
+    let policy = dir.write("p.json", CARTPOLE_POLICY);
+    let config = dir.write("c.json", r#"{"wind_stdev": 1.0}"#);
+    assert_user_error(
+        run(&eval_args(&policy, &["--env-config", &config])),
+        "unknown field `wind_stdev`, expected `wind_std` or `initial_range`",
+    );
+    let config = dir.write("d.json", r#"{"wind_std": -1.0}"#);
+    assert_user_error(
+        run(&eval_args(&policy, &["--env-config", &config])),
+        "`wind_std` must be a finite number ≥ 0, not -1",
+    );
+    let config = dir.write("e.json", "[1, 2");
+    assert_user_error(
+        run(&eval_args(&policy, &["--env-config", &config])),
+        "e.json is malformed",
+    );
+}
+
+#[test]
+fn policy_for_another_environment() {
+    let dir = Scratch::new("other-env");
+    let policy = dir.write(
+        "p.json",
+        r#"{"kind": "linear", "input_dim": 3, "output_dim": 1, "weights": [[1, 2, 3]], "bias": [0], "env": "pendulum"}"#,
+    );
+    assert_user_error(
+        run(&eval_args(&policy, &[])),
+        "made for env `pendulum`, not `cartpole`",
+    );
+}
+
+#[test]
+fn unknown_flag_and_kind_that_does_not_fit() {
+    assert_user_error(run(&["eval", "--frobnicate"]), "--frobnicate");
+    let dir = Scratch::new("kind");
+    let out = dir.join("run");
+    assert_user_error(
+        run(&[
+            "train",
+            "--env",
+            "pendulum",
+            "--scenarios",
+            "4",
+            "--seed",
+            "1",
+            "--out",
+            &out,
+            "--policy-kind",
+            "logistic",
+        ]),
+        "a logistic policy cannot drive 1 continuous actions",
+    );
+}

@@ -1,0 +1,8 @@
+//! End-to-end tests of the `pegasus` binary, one module per thing they protect.
+
+mod common;
+
+mod cli_errors;
+mod determinism;
+mod gymnasium_fixtures;
+mod training;
