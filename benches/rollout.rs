@@ -18,12 +18,9 @@ const SCENARIOS: usize = 4096;
 const CANDIDATES: usize = 16;
 const REPEATS: usize = 5;
 
-/// A policy trained by `pegasus train --env cartpole --scenarios 64 --seed 1`.
-const BALANCING: [f64; 5] = [0.0422, 0.8385, 1.0983, 4.1189, -0.1222];
-
 fn batch() -> Vec<f64> {
     (0..CANDIDATES)
-        .flat_map(|c| BALANCING.map(|w| w * (1.0 + 0.001 * c as f64)))
+        .flat_map(|c| pegasus_envs::BALANCING_POLICY.map(|w| w * (1.0 + 0.001 * c as f64)))
         .collect()
 }
 

@@ -29,6 +29,12 @@ pub enum Command {
     #[command(after_help = "Example:\n  \
         pegasus eval --env cartpole --policy run/policy.json --scenarios 64 --seed 1 --json")]
     Eval(EvalArgs),
+    /// Throughput of the backends on one workload.
+    #[command(after_help = "Example:\n  pegasus bench --json")]
+    Bench(BenchArgs),
+    /// A farm worker (started by the coordinator, not by hand).
+    #[command(hide = true)]
+    Worker(WorkerArgs),
     /// Optimize a policy on fixed scenarios; writes DIR/policy.json.
     #[command(after_help = "Example:\n  \
         pegasus train --env cartpole --optimizer fd --scenarios 64 --seed 1 --out run --json")]
@@ -89,12 +95,27 @@ pub struct ObjectiveArgs {
     /// Memory for keeping scenario noise between batches, in MiB (0: redraw each batch).
     #[arg(long, value_name = "MIB", default_value_t = 512)]
     pub noise_memory: usize,
+    #[command(flatten)]
+    pub farm: FarmArgs,
+}
+
+/// How the farm treats its workers.
+#[derive(Clone, Debug, Args)]
+pub struct FarmArgs {
+    /// farm: seconds a busy worker may stay silent before it is replaced.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    pub stall_timeout: f64,
+    /// farm: microseconds to busy-poll for an answer before blocking.
+    #[arg(long, value_name = "US", default_value_t = 50)]
+    pub spin_us: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Backend {
     /// In this process, on `--workers` threads.
     Inproc,
+    /// On `--workers` worker processes, through iceoryx2 shared memory.
+    Farm,
 }
 
 #[derive(Debug, Args)]
@@ -184,4 +205,72 @@ fn positive_count(text: &str) -> Result<usize, String> {
         Ok(n) => Err(format!("{n} is not a count of at least 1")),
         Err(_) => Err(format!("`{text}` is not a whole number")),
     }
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Environment id.
+    #[arg(long, value_name = "ID", default_value = "cartpole")]
+    pub env: String,
+    /// Scenarios per batch.
+    #[arg(long, value_name = "M", default_value_t = 4096, value_parser = positive_count)]
+    pub scenarios: usize,
+    /// Steps per episode [default: the environment's].
+    #[arg(long, value_name = "H", value_parser = positive_count)]
+    pub horizon: Option<usize>,
+    /// Candidates per batch.
+    #[arg(long, value_name = "K", default_value_t = 16, value_parser = positive_count)]
+    pub candidates: usize,
+    /// Policy to perturb into the candidates [default: cartpole's built-in balancing
+    /// policy, zeros elsewhere].
+    #[arg(long, value_name = "FILE")]
+    pub policy: Option<PathBuf>,
+    /// Farm worker counts to measure.
+    #[arg(long, value_name = "W,..", value_delimiter = ',', default_value = "1,2,3,4", value_parser = positive_count)]
+    pub farm_workers: Vec<usize>,
+    /// In-process thread count to compare with [default: the machine's cores].
+    #[arg(long, value_name = "T", value_parser = positive_count)]
+    pub threads: Option<usize>,
+    /// Timed batches per backend, interleaved round by round (after one warm-up).
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = positive_count)]
+    pub repeats: usize,
+    /// Round trips timed for the empty-batch figure.
+    #[arg(long, value_name = "N", default_value_t = 2000, value_parser = positive_count)]
+    pub round_trips: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What the coordinator passes a worker: the task, then the farm's own settings.
+#[derive(Debug, Args)]
+pub struct WorkerArgs {
+    #[arg(long)]
+    pub env: String,
+    #[arg(long)]
+    pub env_config_json: Option<String>,
+    #[arg(long, value_enum)]
+    pub policy_kind: PolicyKindArg,
+    #[arg(long, action = clap::ArgAction::Set)]
+    pub bias: bool,
+    #[arg(long)]
+    pub horizon: usize,
+    #[arg(long)]
+    pub discount: f64,
+    #[arg(long)]
+    pub noise_memory_bytes: usize,
+    #[arg(long)]
+    pub prefix: String,
+    #[arg(long)]
+    pub root: PathBuf,
+    #[arg(long)]
+    pub run_id: u64,
+    #[arg(long)]
+    pub slot: u32,
+    #[arg(long)]
+    pub capacity: usize,
+    #[arg(long)]
+    pub parent_pid: u32,
+    #[arg(long)]
+    pub spin_us: u64,
 }

@@ -1,11 +1,13 @@
 //! `pegasus`: parses the command line and dispatches; the work happens in the crates.
 
 mod args;
+mod bench;
 mod envs;
 mod eval;
 mod setup;
 mod sim;
 mod train;
+mod worker;
 
 use std::process::ExitCode;
 
@@ -34,6 +36,8 @@ fn main() -> ExitCode {
         Command::Sim(SimCommand::Step { env }) => sim::step(env),
         Command::Eval(args) => eval::eval(args),
         Command::Train(args) => train::train(args),
+        Command::Worker(args) => worker::worker(args),
+        Command::Bench(args) => bench::bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

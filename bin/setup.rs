@@ -1,15 +1,17 @@
 //! From flags to built objects: files read, inputs validated, errors naming the input.
 
+use std::ffi::OsString;
 use std::path::Path;
 use std::sync::Arc;
+use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use pegasus_core::{
     Environment, Evaluator, Horizon, PolicyClass, PolicyFile, PolicyKind, ScenarioSet, Task,
 };
-use pegasus_farm::InProcess;
+use pegasus_farm::{Farm, FarmOptions, InProcess};
 
-use crate::args::{Backend, EnvArgs, ObjectiveArgs, PolicyKindArg};
+use crate::args::{Backend, EnvArgs, FarmArgs, ObjectiveArgs, PolicyKindArg};
 
 /// Reads and parses a JSON file, naming it in every error.
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
@@ -18,12 +20,17 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Res
     serde_json::from_str(&text).with_context(|| format!("{what} {} is malformed", path.display()))
 }
 
+/// The JSON of `--env-config`, if given.
+pub fn env_config(args: &EnvArgs) -> Result<Option<serde_json::Value>> {
+    match &args.env_config {
+        Some(path) => Ok(Some(read_json(path, "environment config")?)),
+        None => Ok(None),
+    }
+}
+
 /// The environment of `--env` with `--env-config` over its defaults.
 pub fn environment(args: &EnvArgs) -> Result<Arc<dyn Environment>> {
-    let config: Option<serde_json::Value> = match &args.env_config {
-        Some(path) => Some(read_json(path, "environment config")?),
-        None => None,
-    };
+    let config = env_config(args)?;
     let env = pegasus_envs::build(&args.env, config.as_ref()).with_context(|| {
         match &args.env_config {
             Some(path) => format!("--env-config {}", path.display()),
@@ -94,7 +101,72 @@ pub fn evaluator(args: &ObjectiveArgs, task: Task) -> Result<Box<dyn Evaluator>>
         .context("--noise-memory is too large")?;
     Ok(match args.backend {
         Backend::Inproc => Box::new(InProcess::new(task, args.workers, budget)),
+        Backend::Farm => {
+            let config = env_config(&args.env)?;
+            Box::new(farm(
+                task,
+                config.as_ref(),
+                args.workers,
+                budget,
+                &args.farm,
+            )?)
+        }
     })
+}
+
+/// A farm of `workers` processes for `task`, each keeping its share of `noise_budget`.
+pub fn farm(
+    task: Task,
+    env_config: Option<&serde_json::Value>,
+    workers: usize,
+    noise_budget: usize,
+    settings: &FarmArgs,
+) -> Result<Farm> {
+    if !(settings.stall_timeout.is_finite() && settings.stall_timeout > 0.0) {
+        bail!(
+            "--stall-timeout must be a positive number of seconds, not {}",
+            settings.stall_timeout
+        );
+    }
+    let program =
+        std::env::current_exe().context("cannot find the pegasus executable for workers")?;
+    let policy = task.policy();
+    let horizon = task.horizon();
+    let mut args: Vec<OsString> = vec![
+        "worker".into(),
+        "--env".into(),
+        task.simulator().id().into(),
+    ];
+    if let Some(config) = env_config {
+        args.extend(["--env-config-json".into(), config.to_string().into()]);
+    }
+    let kind = match policy.kind() {
+        PolicyKind::Linear => "linear",
+        PolicyKind::Logistic => "logistic",
+        PolicyKind::Softmax => "softmax",
+        PolicyKind::Gaussian => "gaussian",
+    };
+    args.extend(
+        [
+            "--policy-kind".to_string(),
+            kind.to_string(),
+            "--bias".to_string(),
+            policy.has_bias().to_string(),
+            "--horizon".to_string(),
+            horizon.steps.to_string(),
+            "--discount".to_string(),
+            horizon.discount.to_string(),
+            "--noise-memory-bytes".to_string(),
+            (noise_budget / workers.max(1)).to_string(),
+        ]
+        .map(OsString::from),
+    );
+    let options = FarmOptions {
+        spin: Duration::from_micros(settings.spin_us),
+        stall_timeout: Duration::from_secs_f64(settings.stall_timeout),
+        ..FarmOptions::new(workers, program, args)
+    };
+    Farm::start(task, options).context("cannot start the farm")
 }
 
 /// The task for a policy class, with the flags' horizon.

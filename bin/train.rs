@@ -163,6 +163,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         "seconds": training_seconds,
         "backend": backend.name,
         "workers": backend.workers,
+        "worker_failures": evaluator.failures(),
         "policy": policy_path,
     });
     let summary_path = args.out.join("summary.json");

@@ -4,5 +4,6 @@ mod common;
 
 mod cli_errors;
 mod determinism;
+mod farm;
 mod gymnasium_fixtures;
 mod training;

@@ -21,6 +21,26 @@ pub trait Evaluator {
         scenarios: &ScenarioSet,
         thetas: &[f64],
     ) -> Result<Evaluation, EvalError>;
+
+    /// Where the time of the last batch went, for backends that can tell.
+    fn last_timing(&self) -> Option<BatchTiming> {
+        None
+    }
+
+    /// Workers that died or hung and were replaced so far (their work was re-run).
+    fn failures(&self) -> usize {
+        0
+    }
+}
+
+/// The wall time of a batch, and how much of it the slowest worker spent computing:
+/// the difference is the backend's overhead (messaging, waking, gathering).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BatchTiming {
+    /// From sending the batch to having every payoff.
+    pub wall: std::time::Duration,
+    /// The longest a single worker computed.
+    pub compute: std::time::Duration,
 }
 
 /// A backend's name and how many threads or processes it uses.

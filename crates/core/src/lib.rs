@@ -63,7 +63,9 @@ mod scenario;
 mod simulator;
 mod task;
 
-pub use evaluation::{BackendInfo, EvalError, Evaluation, Evaluator, Fault, check_batch};
+pub use evaluation::{
+    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, Fault, check_batch,
+};
 pub use normal::standard_normal_quantile;
 pub use policy::{PolicyClass, PolicyError, PolicyFile, PolicyKind, logistic, softmax};
 pub use rollout::{Episode, Horizon, Workspace, rollout};

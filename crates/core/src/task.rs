@@ -17,8 +17,10 @@ pub trait Environment: Send + Sync {
     fn simulator(&self) -> &dyn Simulator;
 
     /// Fills `out` with the payoffs of every candidate on every scenario of `range`,
-    /// candidate-major (`out[c · range.len() + (j − range.start)]`). Returns the steps
-    /// simulated. See [`Task::payoffs`].
+    /// candidate-major (`out[c · range.len() + (j − range.start)]`), calling
+    /// `after_scenario` once per scenario. Returns the steps simulated. See
+    /// [`Task::payoffs`].
+    #[allow(clippy::too_many_arguments)]
     fn payoffs(
         &self,
         task: &Task,
@@ -27,6 +29,7 @@ pub trait Environment: Send + Sync {
         range: Range<usize>,
         cache: &mut NoiseCache,
         out: &mut [f64],
+        after_scenario: &mut dyn FnMut(),
     ) -> u64;
 }
 
@@ -43,8 +46,18 @@ impl<S: Simulator + 'static> Environment for S {
         range: Range<usize>,
         cache: &mut NoiseCache,
         out: &mut [f64],
+        after_scenario: &mut dyn FnMut(),
     ) -> u64 {
-        payoffs_of(self, task, scenarios, thetas, range, cache, out)
+        payoffs_of(
+            self,
+            task,
+            scenarios,
+            thetas,
+            range,
+            cache,
+            out,
+            after_scenario,
+        )
     }
 }
 
@@ -171,10 +184,26 @@ impl Task {
         cache: &mut NoiseCache,
         out: &mut [f64],
     ) -> u64 {
-        self.env.payoffs(self, scenarios, thetas, range, cache, out)
+        self.payoffs_reporting(scenarios, thetas, range, cache, out, &mut || {})
+    }
+
+    /// [`Task::payoffs`], calling `after_scenario` each time a scenario's rollouts are
+    /// done (a worker sends heartbeats from it while it computes).
+    pub fn payoffs_reporting(
+        &self,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        range: Range<usize>,
+        cache: &mut NoiseCache,
+        out: &mut [f64],
+        after_scenario: &mut dyn FnMut(),
+    ) -> u64 {
+        self.env
+            .payoffs(self, scenarios, thetas, range, cache, out, after_scenario)
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn payoffs_of<S: Simulator>(
     sim: &S,
     task: &Task,
@@ -183,6 +212,7 @@ fn payoffs_of<S: Simulator>(
     range: Range<usize>,
     cache: &mut NoiseCache,
     out: &mut [f64],
+    after_scenario: &mut dyn FnMut(),
 ) -> u64 {
     let dim = task.dim();
     assert!(
@@ -202,6 +232,7 @@ fn payoffs_of<S: Simulator>(
             out[c * len + (j - range.start)] = episode.payoff;
             steps += episode.steps as u64;
         }
+        after_scenario();
     };
     let draw = |j: usize| {
         scenarios.noise(

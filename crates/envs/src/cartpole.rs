@@ -26,6 +26,11 @@
 use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
 use serde::Deserialize;
 
+/// A linear policy (weights on `x, ẋ, θ, θ̇`, then the bias) that balances nearly
+/// every scenario for the full 500 steps: what `pegasus train --env cartpole
+/// --scenarios 64 --seed 1` finds, rounded. Benchmarks use it so episodes run full length.
+pub const BALANCING_POLICY: [f64; 5] = [0.0422, 0.8385, 1.0983, 4.1189, -0.1222];
+
 /// Settable parameters (`--env-config`).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]

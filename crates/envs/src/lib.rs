@@ -22,7 +22,7 @@ use std::sync::Arc;
 use pegasus_core::Environment;
 use serde::de::DeserializeOwned;
 
-pub use cartpole::{CartPole, CartPoleConfig};
+pub use cartpole::{BALANCING_POLICY, CartPole, CartPoleConfig};
 pub use pendulum::{Pendulum, PendulumConfig};
 
 /// One line of the registry.

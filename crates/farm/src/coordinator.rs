@@ -1,0 +1,655 @@
+//! The coordinator: starts worker processes, hands each a contiguous slice of the
+//! scenarios for every batch, gathers their payoffs, and re-runs the slices of
+//! workers that die or hang.
+
+use std::ffi::OsString;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::NodeView;
+use iceoryx2::port::BackpressureAction;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use pegasus_core::{
+    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, ScenarioSet, Split, Task,
+    check_batch, slices,
+};
+
+use crate::error::FarmError;
+use crate::protocol::{
+    Assignment, MAX_ASSIGNMENTS, PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader,
+    ResultKind, probe_parameters, probe_scenarios,
+};
+use crate::run_space::RunSpace;
+use crate::services::{Services, spin_then_block};
+
+/// How the coordinator runs its workers.
+#[derive(Clone, Debug)]
+pub struct FarmOptions {
+    /// Worker processes.
+    pub workers: usize,
+    /// The executable a worker runs.
+    pub program: PathBuf,
+    /// Its arguments, before those the farm adds (prefix, slot, …): the task.
+    pub args: Vec<OsString>,
+    /// Busy-poll time before blocking, on both sides (default 50 µs).
+    pub spin: Duration,
+    /// A worker with work that has not been heard from for this long is taken for
+    /// hung, killed and replaced (default 2 s; computing workers send a heartbeat
+    /// every 100 ms).
+    pub stall_timeout: Duration,
+    /// How long workers may take to start (default 30 s).
+    pub startup_timeout: Duration,
+    /// Worker failures tolerated in one run before giving up (default 16).
+    pub max_failures: usize,
+}
+
+impl FarmOptions {
+    /// Defaults for `workers` processes of `program args…`.
+    pub fn new(workers: usize, program: PathBuf, args: Vec<OsString>) -> FarmOptions {
+        FarmOptions {
+            workers,
+            program,
+            args,
+            spin: Duration::from_micros(50),
+            stall_timeout: Duration::from_secs(2),
+            startup_timeout: Duration::from_secs(30),
+            max_failures: 16,
+        }
+    }
+}
+
+/// What happened in the run so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FarmStats {
+    /// Batches evaluated.
+    pub batches: u64,
+    /// Workers that died or hung and were replaced.
+    pub failures: usize,
+    /// Requests sent to re-run the slices of failed workers.
+    pub recoveries: u64,
+    /// Where the last batch's time went.
+    pub last_timing: BatchTiming,
+}
+
+#[derive(Debug)]
+struct WorkerProcess {
+    slot: u32,
+    child: Child,
+    ready: bool,
+    node_id: u128,
+    last_heard: Instant,
+}
+
+/// The liveness poll of iceoryx2 nodes runs at most this often while waiting.
+const NODE_POLL: Duration = Duration::from_millis(50);
+/// The longest the coordinator blocks before checking on its workers.
+const TICK: Duration = Duration::from_millis(10);
+/// How long a stopping worker may take to exit before it is killed.
+const STOP_GRACE: Duration = Duration::from_secs(2);
+
+/// The farm backend: an [`Evaluator`] over worker processes and iceoryx2 shared memory.
+pub struct Farm {
+    task: Task,
+    options: FarmOptions,
+    run_id: u64,
+    capacity: usize,
+    probe: [f64; 2],
+    workers: Vec<WorkerProcess>,
+    next_slot: u32,
+    next_request: u64,
+    stats: FarmStats,
+    last_node_poll: Instant,
+    // iceoryx2 ports, then the services and node, then the namespace: fields drop in
+    // order, so the namespace is removed last.
+    requests: Publisher<ipc::Service, [f64], RequestHeader>,
+    results: Subscriber<ipc::Service, [f64], ResultHeader>,
+    wake_workers: Notifier<ipc::Service>,
+    woken: Listener<ipc::Service>,
+    _services: Services,
+    node: Node<ipc::Service>,
+    config: Config,
+    space: RunSpace,
+}
+
+impl std::fmt::Debug for Farm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Farm")
+            .field("prefix", &self.space.prefix())
+            .field("workers", &self.workers)
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+/// Two payoffs equal as bits.
+fn same_bits(a: [f64; 2], b: [f64; 2]) -> bool {
+    a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits()
+}
+
+impl Farm {
+    /// Starts `options.workers` workers for `task` and waits until all are ready.
+    pub fn start(task: Task, options: FarmOptions) -> Result<Farm, FarmError> {
+        iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Fatal);
+        let workers = options.workers.max(1);
+        if workers > MAX_ASSIGNMENTS {
+            return Err(FarmError::Limits(format!(
+                "at most {MAX_ASSIGNMENTS} farm workers, not {workers}"
+            )));
+        }
+        let capacity = 2 * workers + 4;
+        let space = RunSpace::create()?;
+        let config = space.config()?;
+        let node = NodeBuilder::new()
+            .config(&config)
+            .name(
+                &NodeName::new("pegasus-coordinator")
+                    .map_err(|e| FarmError::ipc("name the node", e))?,
+            )
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| FarmError::ipc("create the coordinator node", e))?;
+        let services = Services::new(&node, capacity, true)?;
+        let stall = options.stall_timeout;
+        let requests = services
+            .requests
+            .publisher_builder()
+            .initial_max_slice_len(task.dim() * 16)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
+                if info.elapsed_time > stall {
+                    BackpressureAction::DiscardData
+                } else {
+                    BackpressureAction::Retry
+                }
+            })
+            .create()
+            .map_err(|e| FarmError::ipc("publish requests", e))?;
+        let results = services
+            .results
+            .subscriber_builder()
+            .create()
+            .map_err(|e| FarmError::ipc("subscribe to results", e))?;
+        let wake_workers = services
+            .wake_workers
+            .notifier_builder()
+            .create()
+            .map_err(|e| FarmError::ipc("notify workers", e))?;
+        let woken = services
+            .wake_coordinator
+            .listener_builder()
+            .create()
+            .map_err(|e| FarmError::ipc("listen for workers", e))?;
+
+        let probe_set = probe_scenarios();
+        let mut probe = [0.0; 2];
+        task.payoffs(
+            &probe_set,
+            &probe_parameters(task.dim()),
+            0..probe_set.count,
+            &mut pegasus_core::NoiseCache::new(0),
+            &mut probe,
+        );
+        let run_id = u64::from(std::process::id()) << 32
+            | u64::from(
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.subsec_nanos()),
+            );
+
+        let mut farm = Farm {
+            task,
+            options,
+            run_id,
+            capacity,
+            probe,
+            workers: Vec::new(),
+            next_slot: 0,
+            next_request: 0,
+            stats: FarmStats::default(),
+            last_node_poll: Instant::now(),
+            requests,
+            results,
+            wake_workers,
+            woken,
+            _services: services,
+            node,
+            config,
+            space,
+        };
+        for _ in 0..workers {
+            farm.spawn()?;
+        }
+        farm.wait_until_ready()?;
+        Ok(farm)
+    }
+
+    /// The run so far.
+    pub fn stats(&self) -> FarmStats {
+        self.stats
+    }
+
+    /// The run's shared-memory prefix (its files in `/dev/shm` start with it).
+    pub fn prefix(&self) -> &str {
+        self.space.prefix()
+    }
+
+    /// Process ids of the current workers, in slot order.
+    pub fn worker_pids(&self) -> Vec<u32> {
+        self.workers.iter().map(|w| w.child.id()).collect()
+    }
+
+    fn spawn(&mut self) -> Result<(), FarmError> {
+        let slot = self.next_slot;
+        self.next_slot += 1;
+        let spin_us = self.options.spin.as_micros().to_string();
+        let mut command = Command::new(&self.options.program);
+        command
+            .args(&self.options.args)
+            .arg("--prefix")
+            .arg(self.space.prefix())
+            .arg("--root")
+            .arg(self.space.root())
+            .args(["--run-id", &self.run_id.to_string()])
+            .args(["--slot", &slot.to_string()])
+            .args(["--capacity", &self.capacity.to_string()])
+            .args(["--parent-pid", &std::process::id().to_string()])
+            .args(["--spin-us", &spin_us])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null());
+        let child = command.spawn().map_err(|source| FarmError::Spawn {
+            slot,
+            program: self.options.program.display().to_string(),
+            source,
+        })?;
+        self.workers.push(WorkerProcess {
+            slot,
+            child,
+            ready: false,
+            node_id: 0,
+            last_heard: Instant::now(),
+        });
+        Ok(())
+    }
+
+    /// Waits for every started worker to report ready.
+    fn wait_until_ready(&mut self) -> Result<(), FarmError> {
+        let deadline = Instant::now() + self.options.startup_timeout;
+        while self.workers.iter().any(|w| !w.ready) {
+            self.drain(|_, _| Ok(()))?;
+            for worker in &mut self.workers {
+                if let Ok(Some(status)) = worker.child.try_wait() {
+                    return Err(FarmError::StartupExit {
+                        slot: worker.slot,
+                        status: status.to_string(),
+                    });
+                }
+            }
+            if Instant::now() > deadline {
+                return Err(FarmError::StartupTimeout {
+                    slots: self
+                        .workers
+                        .iter()
+                        .filter(|w| !w.ready)
+                        .map(|w| w.slot)
+                        .collect(),
+                    timeout: self.options.startup_timeout,
+                });
+            }
+            let _ = self.woken.timed_wait(|_| {}, TICK);
+        }
+        Ok(())
+    }
+
+    /// Handles every result sample that has arrived; payoffs go to `deliver`.
+    fn drain(
+        &mut self,
+        mut deliver: impl FnMut(&ResultHeader, &[f64]) -> Result<(), FarmError>,
+    ) -> Result<bool, FarmError> {
+        let mut any = false;
+        loop {
+            let sample = match self.results.receive() {
+                Ok(Some(sample)) => sample,
+                Ok(None) => return Ok(any),
+                // A sample of a worker whose memory is already gone: nothing to read
+                // now; the next tick tries again, and a lost range is re-run.
+                Err(_) => return Ok(any),
+            };
+            any = true;
+            let header = *sample.user_header();
+            if header.run_id != self.run_id {
+                continue;
+            }
+            let Some(worker) = self.workers.iter_mut().find(|w| w.slot == header.slot) else {
+                continue; // a worker already declared dead
+            };
+            worker.last_heard = Instant::now();
+            match header.kind {
+                k if k == ResultKind::Ready as u32 => {
+                    if header.version != PROTOCOL_VERSION {
+                        return Err(FarmError::VersionMismatch {
+                            slot: header.slot,
+                            theirs: header.version,
+                            ours: PROTOCOL_VERSION,
+                        });
+                    }
+                    if header.dim as usize != self.task.dim()
+                        || !same_bits(header.probe, self.probe)
+                    {
+                        return Err(FarmError::TaskMismatch {
+                            slot: header.slot,
+                            detail: format!(
+                                "{} parameters and probe payoffs {:?}, the coordinator's {} and {:?}",
+                                header.dim,
+                                header.probe,
+                                self.task.dim(),
+                                self.probe
+                            ),
+                        });
+                    }
+                    worker.ready = true;
+                    worker.node_id = header.node_id;
+                }
+                k if k == ResultKind::Error as u32 => {
+                    return Err(FarmError::Worker {
+                        slot: header.slot,
+                        message: header.message(),
+                    });
+                }
+                k if k == ResultKind::Payoffs as u32 => deliver(&header, sample.payload())?,
+                _ => {} // a heartbeat: being heard from is all it says
+            }
+        }
+    }
+
+    /// Publishes one request and wakes the workers.
+    fn publish(
+        &mut self,
+        kind: RequestKind,
+        batch_id: u64,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        assignments: &[Assignment],
+    ) -> Result<(), FarmError> {
+        if assignments.len() > MAX_ASSIGNMENTS {
+            return Err(FarmError::Limits(format!(
+                "a request holds at most {MAX_ASSIGNMENTS} assignments"
+            )));
+        }
+        self.next_request += 1;
+        let mut header = RequestHeader {
+            kind: kind as u32,
+            run_id: self.run_id,
+            request_id: self.next_request,
+            batch_id,
+            seed: scenarios.seed,
+            split: u32::from(scenarios.split == Split::Heldout),
+            assignment_count: assignments.len() as u32,
+            scenario_count: scenarios.count as u64,
+            candidates: (thetas.len() / self.task.dim().max(1)) as u64,
+            dim: self.task.dim() as u64,
+            ..RequestHeader::default()
+        };
+        header.assignments[..assignments.len()].copy_from_slice(assignments);
+        let mut sample = self
+            .requests
+            .loan_slice_uninit(thetas.len())
+            .map_err(|e| FarmError::ipc("loan a request sample", e))?;
+        *sample.user_header_mut() = header;
+        let sample = sample.write_from_slice(thetas);
+        sample
+            .send()
+            .map_err(|e| FarmError::ipc("send a request", e))?;
+        self.wake_workers
+            .notify()
+            .map_err(|e| FarmError::ipc("wake the workers", e))?;
+        Ok(())
+    }
+
+    /// Ranges split evenly over the ready workers, in slot order.
+    fn assign(&self, ranges: &[std::ops::Range<u64>]) -> Vec<Assignment> {
+        let ready: Vec<u32> = self
+            .workers
+            .iter()
+            .filter(|w| w.ready)
+            .map(|w| w.slot)
+            .collect();
+        let mut assignments = Vec::new();
+        for range in ranges {
+            let len = (range.end - range.start) as usize;
+            for (piece, &slot) in slices(len, ready.len()).into_iter().zip(&ready) {
+                assignments.push(Assignment {
+                    slot,
+                    reserved: 0,
+                    start: range.start + piece.start as u64,
+                    end: range.start + piece.end as u64,
+                });
+            }
+        }
+        assignments
+    }
+
+    /// Finds workers that died or hung, kills and replaces them, and returns the
+    /// slots that failed.
+    fn reap(&mut self, busy: &[u32]) -> Result<Vec<u32>, FarmError> {
+        let mut failed: Vec<(usize, String)> = Vec::new();
+        let dead_nodes = if self.last_node_poll.elapsed() >= NODE_POLL {
+            self.last_node_poll = Instant::now();
+            self.dead_nodes()
+        } else {
+            Vec::new()
+        };
+        for (i, worker) in self.workers.iter_mut().enumerate() {
+            let reason = if let Ok(Some(status)) = worker.child.try_wait() {
+                Some(format!("worker {} exited ({status})", worker.slot))
+            } else if worker.ready && dead_nodes.contains(&worker.node_id) {
+                Some(format!("worker {}'s node is dead", worker.slot))
+            } else if busy.contains(&worker.slot)
+                && worker.last_heard.elapsed() > self.options.stall_timeout
+            {
+                Some(format!(
+                    "worker {} was silent for {:?} and was killed",
+                    worker.slot, self.options.stall_timeout
+                ))
+            } else if !worker.ready && worker.last_heard.elapsed() > self.options.startup_timeout {
+                Some(format!("worker {} did not start in time", worker.slot))
+            } else {
+                None
+            };
+            if let Some(reason) = reason {
+                failed.push((i, reason));
+            }
+        }
+        let mut slots = Vec::new();
+        for (i, reason) in failed.into_iter().rev() {
+            let mut worker = self.workers.remove(i);
+            let _ = worker.child.kill();
+            let _ = worker.child.wait();
+            slots.push(worker.slot);
+            self.stats.failures += 1;
+            if self.stats.failures > self.options.max_failures {
+                return Err(FarmError::TooManyFailures {
+                    failures: self.stats.failures,
+                    last: reason,
+                });
+            }
+            self.spawn()?;
+        }
+        if !slots.is_empty() {
+            let _ = self.node.try_cleanup_dead_nodes();
+        }
+        Ok(slots)
+    }
+
+    /// Ids of the run's iceoryx2 nodes whose process died.
+    fn dead_nodes(&self) -> Vec<u128> {
+        let mut dead = Vec::new();
+        let _ = Node::<ipc::Service>::list(&self.config, |state| {
+            if let NodeState::Dead(view) = &state {
+                dead.push(view.id().value());
+            }
+            CallbackProgression::Continue
+        });
+        dead
+    }
+
+    /// One batch through the workers.
+    fn run_batch(
+        &mut self,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        candidates: usize,
+    ) -> Result<Evaluation, FarmError> {
+        let m = scenarios.count;
+        self.stats.batches += 1;
+        let batch_id = self.stats.batches;
+        let started = Instant::now();
+        let mut table = vec![0.0; candidates * m];
+        let mut steps = 0u64;
+        let mut compute = Duration::ZERO;
+        let whole = 0..m as u64;
+        let mut outstanding = self.assign(std::slice::from_ref(&whole));
+        let mut orphaned: Vec<std::ops::Range<u64>> = Vec::new();
+        for worker in self.workers.iter_mut().filter(|w| w.ready) {
+            worker.last_heard = Instant::now();
+        }
+        if outstanding.is_empty() {
+            orphaned.push(0..m as u64);
+        } else {
+            self.publish(
+                RequestKind::Evaluate,
+                batch_id,
+                scenarios,
+                thetas,
+                &outstanding,
+            )?;
+        }
+        let spin = self.options.spin;
+        loop {
+            let mut deliver = |header: &ResultHeader, payoffs: &[f64]| -> Result<(), FarmError> {
+                let position = outstanding.iter().position(|a| {
+                    header.batch_id == batch_id
+                        && a.slot == header.slot
+                        && a.start == header.start
+                        && a.end == header.end
+                });
+                let Some(position) = position else {
+                    return Ok(()); // a late answer to a range given to someone else
+                };
+                let (start, end) = (header.start as usize, header.end as usize);
+                let len = end - start;
+                if payoffs.len() != candidates * len {
+                    return Err(FarmError::Worker {
+                        slot: header.slot,
+                        message: format!("sent {} payoffs for {candidates} × {len}", payoffs.len()),
+                    });
+                }
+                for c in 0..candidates {
+                    table[c * m + start..c * m + end]
+                        .copy_from_slice(&payoffs[c * len..(c + 1) * len]);
+                }
+                steps += header.steps;
+                compute = compute.max(Duration::from_nanos(header.compute_nanos));
+                outstanding.swap_remove(position);
+                Ok(())
+            };
+            self.drain(&mut deliver)?;
+            if outstanding.is_empty() && orphaned.is_empty() {
+                break;
+            }
+            let busy: Vec<u32> = outstanding.iter().map(|a| a.slot).collect();
+            for slot in self.reap(&busy)? {
+                outstanding.retain(|a| {
+                    let lost = a.slot == slot;
+                    if lost {
+                        orphaned.push(a.start..a.end);
+                    }
+                    !lost
+                });
+            }
+            if !orphaned.is_empty() && self.workers.iter().any(|w| w.ready) {
+                let recovery = self.assign(&orphaned);
+                orphaned.clear();
+                for worker in self
+                    .workers
+                    .iter_mut()
+                    .filter(|w| recovery.iter().any(|a| a.slot == w.slot))
+                {
+                    worker.last_heard = Instant::now();
+                }
+                self.publish(
+                    RequestKind::Evaluate,
+                    batch_id,
+                    scenarios,
+                    thetas,
+                    &recovery,
+                )?;
+                self.stats.recoveries += 1;
+                outstanding.extend(recovery);
+            }
+            let arrived = || self.results.has_samples().unwrap_or(true);
+            spin_then_block(&self.woken, spin, TICK, arrived)?;
+        }
+        self.stats.last_timing = BatchTiming {
+            wall: started.elapsed(),
+            compute,
+        };
+        Ok(Evaluation::from_payoffs(m, table, steps))
+    }
+}
+
+impl Evaluator for Farm {
+    fn task(&self) -> &Task {
+        &self.task
+    }
+
+    fn backend(&self) -> BackendInfo {
+        BackendInfo {
+            name: "farm",
+            workers: self.options.workers,
+        }
+    }
+
+    fn evaluate(
+        &mut self,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+    ) -> Result<Evaluation, EvalError> {
+        let candidates = check_batch(&self.task, scenarios, thetas)?;
+        self.run_batch(scenarios, thetas, candidates)
+            .map_err(|e| EvalError::Backend(Box::new(e)))
+    }
+
+    fn last_timing(&self) -> Option<BatchTiming> {
+        (self.stats.batches > 0).then_some(self.stats.last_timing)
+    }
+
+    fn failures(&self) -> usize {
+        self.stats.failures
+    }
+}
+
+impl Drop for Farm {
+    fn drop(&mut self) {
+        let stop = ScenarioSet::training(0, 0);
+        let _ = self.publish(RequestKind::Stop, 0, &stop, &[], &[]);
+        let deadline = Instant::now() + STOP_GRACE;
+        while Instant::now() < deadline
+            && self
+                .workers
+                .iter_mut()
+                .any(|w| matches!(w.child.try_wait(), Ok(None)))
+        {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        for worker in &mut self.workers {
+            let _ = worker.child.kill();
+            let _ = worker.child.wait();
+        }
+    }
+}
