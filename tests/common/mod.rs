@@ -152,25 +152,23 @@ pub fn eventually(seconds: f64, mut condition: impl FnMut() -> bool) -> bool {
     }
 }
 
+/// Names in `dir` that start with `tag`.
+fn names_starting_with(dir: &Path, tag: &str) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|name| name.starts_with(tag))
+        .collect()
+}
+
 /// Asserts that nothing of the farm run of coordinator `pid` is left: no shared
 /// memory, no run directory.
 pub fn assert_no_farm_leftovers(pid: u32) {
     let tag = format!("pgf{pid}x");
-    let shm: Vec<String> = std::fs::read_dir("/dev/shm")
-        .into_iter()
-        .flatten()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|name| name.starts_with(&tag))
-        .collect();
+    let shm = names_starting_with(Path::new("/dev/shm"), &tag);
     assert!(shm.is_empty(), "left in /dev/shm: {shm:?}");
-    let runs = std::env::temp_dir().join("pegasus-farm");
-    let dirs: Vec<String> = std::fs::read_dir(runs)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|name| name.starts_with(&tag))
-        .collect();
+    let dirs = names_starting_with(&std::env::temp_dir().join("pegasus-farm"), &tag);
     assert!(dirs.is_empty(), "run directories left: {dirs:?}");
 }

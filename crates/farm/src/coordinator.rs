@@ -22,7 +22,7 @@ use pegasus_core::{
 use crate::error::FarmError;
 use crate::protocol::{
     Assignment, MAX_ASSIGNMENTS, PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader,
-    ResultKind, probe_parameters, probe_scenarios,
+    ResultKind, probe_payoffs,
 };
 use crate::run_space::RunSpace;
 use crate::services::{Services, spin_then_block};
@@ -186,15 +186,7 @@ impl Farm {
             .create()
             .map_err(|e| FarmError::ipc("listen for workers", e))?;
 
-        let probe_set = probe_scenarios();
-        let mut probe = [0.0; 2];
-        task.payoffs(
-            &probe_set,
-            &probe_parameters(task.dim()),
-            0..probe_set.count,
-            &mut pegasus_core::NoiseCache::new(0),
-            &mut probe,
-        );
+        let probe = probe_payoffs(&task);
         let run_id = u64::from(std::process::id()) << 32
             | u64::from(
                 std::time::SystemTime::now()

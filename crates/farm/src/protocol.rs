@@ -213,14 +213,21 @@ impl ResultHeader {
     }
 }
 
-/// The parameters a worker evaluates at startup: `θᵢ = (i + 1)/100`.
-pub fn probe_parameters(dim: usize) -> Vec<f64> {
-    (0..dim).map(|i| (i + 1) as f64 / 100.0).collect()
-}
-
-/// The scenarios a worker evaluates at startup (2 of them).
-pub fn probe_scenarios() -> pegasus_core::ScenarioSet {
-    pegasus_core::ScenarioSet::training(0x5eed_cafe, 2)
+/// The payoffs of `θᵢ = (i + 1)/100` on two fixed scenarios: a worker sends them when
+/// it is ready and the coordinator compares their bits with its own, so both sides
+/// provably built the same task (environment, its configuration, policy, horizon).
+pub fn probe_payoffs(task: &pegasus_core::Task) -> [f64; 2] {
+    let scenarios = pegasus_core::ScenarioSet::training(0x5eed_cafe, 2);
+    let theta: Vec<f64> = (0..task.dim()).map(|i| (i + 1) as f64 / 100.0).collect();
+    let mut payoffs = [0.0; 2];
+    task.payoffs(
+        &scenarios,
+        &theta,
+        0..scenarios.count,
+        &mut pegasus_core::NoiseCache::new(0),
+        &mut payoffs,
+    );
+    payoffs
 }
 
 #[cfg(test)]

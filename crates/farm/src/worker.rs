@@ -12,8 +12,7 @@ use pegasus_core::{NoiseCache, ScenarioSet, Split, Task};
 
 use crate::error::FarmError;
 use crate::protocol::{
-    PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader, ResultKind, probe_parameters,
-    probe_scenarios,
+    PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader, ResultKind, probe_payoffs,
 };
 use crate::run_space::RunSpace;
 use crate::services::{Services, spin_then_block};
@@ -106,7 +105,7 @@ pub fn serve(task: &Task, options: &WorkerOptions) -> Result<(), FarmError> {
     let mut ready = outbox.header(ResultKind::Ready);
     ready.version = options.announce_version;
     ready.dim = task.dim() as u64;
-    ready.probe = probe(task);
+    ready.probe = probe_payoffs(task);
     ready.node_id = node.id().value();
     outbox.send_header(ready)?;
 
@@ -168,20 +167,6 @@ pub fn serve(task: &Task, options: &WorkerOptions) -> Result<(), FarmError> {
             )?;
         }
     }
-}
-
-/// Payoffs of the probe parameters on the probe scenarios.
-fn probe(task: &Task) -> [f64; 2] {
-    let scenarios = probe_scenarios();
-    let mut out = [0.0; 2];
-    task.payoffs(
-        &scenarios,
-        &probe_parameters(task.dim()),
-        0..scenarios.count,
-        &mut NoiseCache::new(0),
-        &mut out,
-    );
-    out
 }
 
 /// What is wrong with a request, if anything.
