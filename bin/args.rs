@@ -29,6 +29,11 @@ pub enum Command {
     #[command(after_help = "Example:\n  \
         pegasus eval --env cartpole --policy run/policy.json --scenarios 64 --seed 1 --json")]
     Eval(EvalArgs),
+    /// The exact optimum of an LQG system (Riccati equations, no Monte Carlo), and the
+    /// exact average cost of a policy's gain.
+    #[command(after_help = "Example:\n  pegasus lqg-optimum --json\n  \
+        pegasus lqg-optimum --env-config system.json --policy run/policy.json --json")]
+    LqgOptimum(LqgOptimumArgs),
     /// Throughput of the backends on one workload.
     #[command(after_help = "Example:\n  pegasus bench --json")]
     Bench(BenchArgs),
@@ -273,4 +278,17 @@ pub struct WorkerArgs {
     pub parent_pid: u32,
     #[arg(long)]
     pub spin_us: u64,
+}
+
+#[derive(Debug, Args)]
+pub struct LqgOptimumArgs {
+    /// JSON file with the matrices A, B, C, Q, R, W, V [default: the double integrator].
+    #[arg(long, value_name = "FILE")]
+    pub env_config: Option<PathBuf>,
+    /// A linear policy without bias (u = W·x̂) whose exact average cost to report.
+    #[arg(long, value_name = "FILE")]
+    pub policy: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
 }

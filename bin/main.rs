@@ -4,6 +4,7 @@ mod args;
 mod bench;
 mod envs;
 mod eval;
+mod lqg;
 mod setup;
 mod sim;
 mod train;
@@ -38,6 +39,7 @@ fn main() -> ExitCode {
         Command::Train(args) => train::train(args),
         Command::Worker(args) => worker::worker(args),
         Command::Bench(args) => bench::bench(args),
+        Command::LqgOptimum(args) => lqg::optimum(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

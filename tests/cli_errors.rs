@@ -196,3 +196,50 @@ fn unknown_flag_and_kind_that_does_not_fit() {
         "a logistic policy cannot drive 1 continuous actions",
     );
 }
+
+#[test]
+fn every_environment_refuses_states_and_actions_of_the_wrong_length() {
+    // (env, a valid state, a valid action)
+    let cases = [
+        ("cartpole", "[0, 0, 0, 0]", "1"),
+        ("pendulum", "[0, 0]", "[0.5]"),
+        ("mountaincar-continuous", "[-0.5, 0]", "[0.5]"),
+        ("acrobot", "[0, 0, 0, 0]", "2"),
+        ("lqg", "[0, 0, 0, 0]", "[0.1]"),
+        (
+            "helicopter-hover",
+            "[0,0,0, 0,0,0, 0,0,0, 0,0,0,1, 0,0,0,0,0,0, 0,0, 0]",
+            "[0, 0, 0, 0.2]",
+        ),
+        ("bicycle", "[0, 0, 0, 0, 0, 0, 0]", "[0, 0]"),
+    ];
+    for (env, state, action) in cases {
+        let good = format!(r#"{{"state": {state}, "action": {action}}}"#);
+        let output = run_with_input(&["sim", "step", "--env", env], &good);
+        assert!(
+            output.status.success(),
+            "{env}: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+
+        let mut short_state: Vec<f64> = serde_json::from_str(state).unwrap();
+        short_state.pop();
+        let bad = serde_json::json!({"state": short_state, "action": serde_json::from_str::<serde_json::Value>(action).unwrap()});
+        assert_user_error(
+            run_with_input(&["sim", "step", "--env", env], &bad.to_string()),
+            "state has",
+        );
+        let mut long_action: Vec<f64> =
+            match serde_json::from_str::<serde_json::Value>(action).unwrap() {
+                serde_json::Value::Array(a) => a.iter().map(|x| x.as_f64().unwrap()).collect(),
+                scalar => vec![scalar.as_f64().unwrap()],
+            };
+        long_action.push(0.0);
+        let bad = serde_json::json!({"state": serde_json::from_str::<serde_json::Value>(state).unwrap(), "action": long_action});
+        let bad = bad.to_string();
+        assert_user_error(
+            run_with_input(&["sim", "step", "--env", env], &bad),
+            "action has",
+        );
+    }
+}

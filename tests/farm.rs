@@ -254,3 +254,38 @@ fn a_worker_of_another_protocol_version_is_refused() {
     assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("speaks farm protocol 999"), "{stderr}");
 }
+
+#[test]
+fn a_non_finite_payoff_is_reported_with_its_scenario_on_every_backend() {
+    let dir = Scratch::new("nan");
+    // A gain so large that the closed loop overflows within a few dozen steps.
+    let policy = dir.write(
+        "blow-up.json",
+        r#"{"kind": "linear", "input_dim": 2, "output_dim": 1, "weights": [[-1e6, -1e6]]}"#,
+    );
+    for backend in [
+        &["--backend", "inproc"][..],
+        &["--backend", "farm", "--workers", "2"][..],
+    ] {
+        let mut args = vec![
+            "eval",
+            "--env",
+            "lqg",
+            "--policy",
+            &policy,
+            "--scenarios",
+            "5",
+            "--seed",
+            "1",
+        ];
+        args.extend_from_slice(backend);
+        let output = pegasus().args(&args).output().expect("run pegasus");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{backend:?}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+        assert!(
+            stderr.contains("non-finite payoff NaN on scenario 0"),
+            "{stderr}"
+        );
+    }
+}

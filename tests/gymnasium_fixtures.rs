@@ -1,10 +1,11 @@
-//! `pegasus sim step` replays transitions recorded from gymnasium 1.4.0.
+//! `pegasus sim step` replays transitions recorded from gymnasium 1.4.0 (cartpole and
+//! pendulum as given; acrobot and mountain car recorded by `fixtures/gymnasium/record.py`).
 
 use crate::common::{fixture, run_with_input};
 
 /// Feeds every recorded transition of `file` to `sim step --env env` and checks each
-/// output number within 1e-9 and `terminated` exactly.
-fn replay(env: &str, file: &str) {
+/// output number within `tolerance` and `terminated` exactly.
+fn replay(env: &str, file: &str, tolerance: f64) {
     let text = std::fs::read_to_string(fixture(file)).expect("read fixture");
     let mut lines = text.lines();
     let header: serde_json::Value = serde_json::from_str(lines.next().unwrap()).unwrap();
@@ -40,7 +41,7 @@ fn replay(env: &str, file: &str) {
             .chain([(&got["reward"], &want["reward"])]);
         for (g, w) in pairs {
             let error = (g.as_f64().unwrap() - w.as_f64().unwrap()).abs();
-            assert!(error <= 1e-9, "line {i}: {g} vs {w} in {got} / {want}");
+            assert!(error <= tolerance, "line {i}: {g} vs {w} in {got} / {want}");
             worst = worst.max(error);
         }
         assert_eq!(got["terminated"], want["terminated"], "line {i}");
@@ -53,10 +54,26 @@ fn replay(env: &str, file: &str) {
 
 #[test]
 fn cartpole_replays_gymnasium() {
-    replay("cartpole", "gymnasium/cartpole_v1.jsonl");
+    replay("cartpole", "gymnasium/cartpole_v1.jsonl", 0.0);
 }
 
 #[test]
 fn pendulum_replays_gymnasium() {
-    replay("pendulum", "gymnasium/pendulum_v1.jsonl");
+    // NumPy's float32 square is one ulp off on one recorded input: 2.3e-10.
+    replay("pendulum", "gymnasium/pendulum_v1.jsonl", 1e-9);
+}
+
+#[test]
+fn acrobot_replays_gymnasium() {
+    replay("acrobot", "gymnasium/acrobot_v1.jsonl", 1e-9);
+}
+
+#[test]
+fn mountaincar_continuous_replays_gymnasium_bit_for_bit() {
+    // float32 state storage, float32 actions and NumPy 2's promotion rules, exactly.
+    replay(
+        "mountaincar-continuous",
+        "gymnasium/mountaincar_continuous_v0.jsonl",
+        0.0,
+    );
 }

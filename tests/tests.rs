@@ -6,4 +6,5 @@ mod cli_errors;
 mod determinism;
 mod farm;
 mod gymnasium_fixtures;
+mod lqg;
 mod training;

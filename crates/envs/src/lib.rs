@@ -14,7 +14,12 @@
 
 #![deny(missing_docs)]
 
+mod acrobot;
+mod bicycle;
 mod cartpole;
+mod helicopter;
+mod lqg;
+mod mountain_car;
 mod pendulum;
 
 use std::sync::Arc;
@@ -22,7 +27,12 @@ use std::sync::Arc;
 use pegasus_core::Environment;
 use serde::de::DeserializeOwned;
 
+pub use acrobot::{Acrobot, AcrobotConfig};
+pub use bicycle::{Bicycle, BicycleConfig};
 pub use cartpole::{BALANCING_POLICY, CartPole, CartPoleConfig};
+pub use helicopter::{CRASH_STEP_PENALTY, EPISODE_STEPS, Helicopter, HelicopterConfig};
+pub use lqg::{Lqg, LqgConfig, LqgOptimum};
+pub use mountain_car::{MountainCar, MountainCarConfig};
 pub use pendulum::{Pendulum, PendulumConfig};
 
 /// One line of the registry.
@@ -46,6 +56,31 @@ pub const ENVIRONMENTS: &[EnvInfo] = &[
     EnvInfo {
         id: "pendulum",
         summary: "Pendulum-v1 (gymnasium 1.4.0) with a disturbance torque",
+        default_bias: true,
+    },
+    EnvInfo {
+        id: "mountaincar-continuous",
+        summary: "MountainCarContinuous-v0 (gymnasium 1.4.0, float32) with a force disturbance",
+        default_bias: true,
+    },
+    EnvInfo {
+        id: "acrobot",
+        summary: "Acrobot-v1 (gymnasium 1.4.0) with a torque disturbance",
+        default_bias: true,
+    },
+    EnvInfo {
+        id: "lqg",
+        summary: "linear-quadratic-Gaussian POMDP with a steady-state Kalman filter",
+        default_bias: false,
+    },
+    EnvInfo {
+        id: "helicopter-hover",
+        summary: "RL-Competition 2008 helicopter hover (XCell Tempest) in wind",
+        default_bias: true,
+    },
+    EnvInfo {
+        id: "bicycle",
+        summary: "Randløv & Alstrøm bicycle: balance and ride to a goal",
         default_bias: true,
     },
 ];
@@ -99,7 +134,20 @@ pub fn build(
     Ok(match env {
         "cartpole" => Arc::new(CartPole::new(parse(env, config)?).map_err(bad)?),
         "pendulum" => Arc::new(Pendulum::new(parse(env, config)?).map_err(bad)?),
+        "mountaincar-continuous" => Arc::new(MountainCar::new(parse(env, config)?).map_err(bad)?),
+        "acrobot" => Arc::new(Acrobot::new(parse(env, config)?).map_err(bad)?),
+        "lqg" => Arc::new(lqg(config)?),
+        "helicopter-hover" => Arc::new(Helicopter::new(parse(env, config)?).map_err(bad)?),
+        "bicycle" => Arc::new(Bicycle::new(parse(env, config)?).map_err(bad)?),
         _ => unreachable!("every registry entry is built above"),
+    })
+}
+
+/// The LQG system of `config` (the double integrator by default), validated and solved.
+pub fn lqg(config: Option<&serde_json::Value>) -> Result<Lqg, EnvError> {
+    Lqg::new(parse("lqg", config)?).map_err(|message| EnvError::Config {
+        env: "lqg",
+        message,
     })
 }
 

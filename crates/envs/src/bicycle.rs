@@ -1,0 +1,303 @@
+//! Bicycle: balance a bicycle at constant speed and ride it to a goal.
+//!
+//! Source: Randløv & Alstrøm, "Learning to drive a bicycle using reinforcement
+//! learning and shaping", ICML 1998; the reward shaping is theirs as used by
+//! Lagoudakis & Parr, "Least-squares policy iteration", JMLR 2003.
+//!
+//! | state   | meaning                                              | unit  | bounds        |
+//! |---------|------------------------------------------------------|-------|---------------|
+//! | 0 `ω`   | tilt of the bicycle from vertical                    | rad   | fallen > 12°  |
+//! | 1 `ω̇`   | tilt rate                                            | rad/s |               |
+//! | 2 `θ`   | handlebar angle                                      | rad   | clipped ±80°  |
+//! | 3 `θ̇`   | handlebar angular velocity                           | rad/s |               |
+//! | 4 `x_b` | back tyre position, east                             | m     |               |
+//! | 5 `y_b` | back tyre position, north                            | m     |               |
+//! | 6 `ψ`   | heading, anticlockwise from north                    | rad   | wrapped ±π    |
+//!
+//! Observation (5): `ω, ω̇, θ, θ̇` and `ψ_g`, the angle from the heading to the direction
+//! of the goal (wrapped to ±π). Actions (2): the handlebar torque `T ∈ [−2, 2]` N·m and
+//! the rider's displacement of the centre of mass `d ∈ [−0.02, 0.02]` m.
+//!
+//! Dynamics (dt 0.01 s, speed v = 10/3.6 m/s, g = 9.82, d_CM 0.3, c 0.66, h 0.94,
+//! M_c 15, M_d 1.7, M_p 60, r 0.34, l 1.11; `M = M_c + M_p`):
+//! `φ = ω + atan((d + w)/h)`;
+//! `ω̈ = [M h g sin φ − cos φ (I_dc σ̇ θ̇ + sgn(θ) v² (M_d r (1/r_f + 1/r_b) + M h/r_CM))] / I_bc`;
+//! `θ̈ = (T − I_dv σ̇ ω̇) / I_dl`, with `r_f = l/|sin θ|`, `r_b = l/|tan θ|`,
+//! `r_CM = √((l − c)² + l²/tan²θ)` (all three infinite, their inverses 0, at θ = 0),
+//! `I_bc = (13/3) M_c h² + M_p (h + d_CM)²`, `I_dc = M_d r²`, `I_dv = 1.5 M_d r²`,
+//! `I_dl = 0.5 M_d r²`, `σ̇ = v/r`; Euler steps, `ω̇` and `θ̇` first. Public ports
+//! disagree on `φ` (one computes `atan(d + w)/h`); this file follows the equation
+//! above. The back tyre rolls along the heading, which turns at the rate
+//! `ψ̇ = v tan θ / l` (the turning radius `r_b` of the same model).
+//!
+//! Episode: ends when `|ω| > 12°` (fallen) or the front tyre is within `goal_radius`
+//! (10 m) of the goal, `goal_distance` ahead of the start (default 100 m, reachable in
+//! the 100 s episode; Randløv & Alstrøm's 1 km takes 6 minutes to ride). Reward
+//! (their shaping): −1 on falling, +0.01 on reaching the goal, else
+//! `(4 − ψ_g²)·0.00004`. 10 000 steps (100 s).
+//!
+//! Noise (drawn from the scenario): reset, 2 uniforms, an initial tilt
+//! `ω₀ ~ U(±initial_tilt)` (0.01 rad) and heading `ψ₀ ~ U(±initial_heading)` (π/4);
+//! step, 1 uniform, the displacement noise `w ~ U(±displacement_noise)` (0.02 m, as
+//! theirs) added to `d`.
+
+use std::f64::consts::PI;
+
+use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
+use serde::Deserialize;
+
+/// Settable parameters (`--env-config`).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BicycleConfig {
+    /// Half-width of the uniform displacement noise, m.
+    pub displacement_noise: f64,
+    /// Half-width of the uniform initial tilt, rad.
+    pub initial_tilt: f64,
+    /// Half-width of the uniform initial heading, rad.
+    pub initial_heading: f64,
+    /// Distance of the goal from the start, straight north, m.
+    pub goal_distance: f64,
+    /// Radius of the goal region, m.
+    pub goal_radius: f64,
+}
+
+impl Default for BicycleConfig {
+    fn default() -> Self {
+        BicycleConfig {
+            displacement_noise: 0.02,
+            initial_tilt: 0.01,
+            initial_heading: PI / 4.0,
+            goal_distance: 100.0,
+            goal_radius: 10.0,
+        }
+    }
+}
+
+/// The bicycle task.
+#[derive(Clone, Debug)]
+pub struct Bicycle {
+    config: BicycleConfig,
+}
+
+const DT: f64 = 0.01; // s
+const SPEED: f64 = 10.0 / 3.6; // m/s
+const G: f64 = 9.82; // m/s²
+const D_CM: f64 = 0.3; // m, height of the rider's centre of mass above the seat
+const C: f64 = 0.66; // m, horizontal distance from the front tyre's contact to the centre of mass
+const H: f64 = 0.94; // m, height of the centre of mass of bicycle and rider
+const M_C: f64 = 15.0; // kg, bicycle
+const M_D: f64 = 1.7; // kg, a tyre
+const M_P: f64 = 60.0; // kg, rider
+const R: f64 = 0.34; // m, tyre radius
+const L: f64 = 1.11; // m, distance between the tyres' contacts
+const MAX_HANDLEBAR: f64 = 80.0 * PI / 180.0; // rad
+const FALLEN: f64 = 12.0 * PI / 180.0; // rad
+const MAX_TORQUE: f64 = 2.0; // N·m
+const MAX_DISPLACEMENT: f64 = 0.02; // m
+
+impl Bicycle {
+    /// The task with the given noise and goal.
+    pub fn new(config: BicycleConfig) -> Result<Bicycle, String> {
+        for (field, value) in [
+            ("displacement_noise", config.displacement_noise),
+            ("initial_tilt", config.initial_tilt),
+            ("initial_heading", config.initial_heading),
+            ("goal_distance", config.goal_distance),
+            ("goal_radius", config.goal_radius),
+        ] {
+            crate::check_non_negative(field, value)?;
+        }
+        Ok(Bicycle { config })
+    }
+
+    /// The goal's centre: `goal_distance` north of the start.
+    fn goal(&self) -> (f64, f64) {
+        (0.0, self.config.goal_distance)
+    }
+
+    /// The angle from heading `ψ` at the front tyre to the goal, in `[−π, π]`.
+    fn angle_to_goal(&self, state: &[f64]) -> f64 {
+        let (xf, yf) = front_tyre(state);
+        let (gx, gy) = self.goal();
+        // Directions are anticlockwise from north: north is (0, 1), west is (−1, 0).
+        let bearing = (-(gx - xf)).atan2(gy - yf);
+        wrap(bearing - state[6])
+    }
+}
+
+fn wrap(angle: f64) -> f64 {
+    (angle + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// The front tyre's contact: `l` ahead of the back one along the heading.
+fn front_tyre(state: &[f64]) -> (f64, f64) {
+    let psi = state[6];
+    (state[4] - L * psi.sin(), state[5] + L * psi.cos())
+}
+
+impl Simulator for Bicycle {
+    fn id(&self) -> &'static str {
+        "bicycle"
+    }
+
+    fn state_dim(&self) -> usize {
+        7
+    }
+
+    fn observation_dim(&self) -> usize {
+        5
+    }
+
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Continuous {
+            low: vec![-MAX_TORQUE, -MAX_DISPLACEMENT],
+            high: vec![MAX_TORQUE, MAX_DISPLACEMENT],
+        }
+    }
+
+    fn default_horizon(&self) -> usize {
+        10_000
+    }
+
+    fn reset_draws(&self) -> Draws {
+        Draws::uniforms(2)
+    }
+
+    fn step_draws(&self) -> Draws {
+        Draws::uniforms(1)
+    }
+
+    fn reset(&self, noise: &[f64], state: &mut [f64]) {
+        state.fill(0.0);
+        state[0] = self.config.initial_tilt * (2.0 * noise[0] - 1.0);
+        state[6] = self.config.initial_heading * (2.0 * noise[1] - 1.0);
+    }
+
+    fn observe(&self, state: &[f64], observation: &mut [f64]) {
+        observation[..4].copy_from_slice(&state[..4]);
+        observation[4] = self.angle_to_goal(state);
+    }
+
+    fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
+        let [omega, omega_dot, theta, theta_dot, x_b, y_b, psi] =
+            <[f64; 7]>::try_from(&*state).expect("state of 7");
+        let torque = action[0].clamp(-MAX_TORQUE, MAX_TORQUE);
+        let displacement = action[1].clamp(-MAX_DISPLACEMENT, MAX_DISPLACEMENT);
+        let w = self.config.displacement_noise * (2.0 * noise[0] - 1.0);
+
+        let m = M_C + M_P;
+        let i_bc = 13.0 / 3.0 * M_C * H * H + M_P * (H + D_CM) * (H + D_CM);
+        let i_dc = M_D * R * R;
+        let i_dv = 1.5 * M_D * R * R;
+        let i_dl = 0.5 * M_D * R * R;
+        let sigma_dot = SPEED / R;
+
+        // Inverse radii: the front tyre's, the back tyre's, the centre of mass's; all
+        // zero when riding straight, so sgn(θ) needs no special case.
+        let (inv_rf, inv_rb, inv_rcm) = if theta == 0.0 {
+            (0.0, 0.0, 0.0)
+        } else {
+            let tan = theta.tan();
+            let r_cm = ((L - C) * (L - C) + L * L / (tan * tan)).sqrt();
+            (theta.sin().abs() / L, tan.abs() / L, 1.0 / r_cm)
+        };
+        let phi = omega + ((displacement + w) / H).atan();
+        let omega_dot_dot = (m * H * G * phi.sin()
+            - phi.cos()
+                * (i_dc * sigma_dot * theta_dot
+                    + theta.signum()
+                        * SPEED
+                        * SPEED
+                        * (M_D * R * (inv_rf + inv_rb) + m * H * inv_rcm)))
+            / i_bc;
+        let theta_dot_dot = (torque - i_dv * sigma_dot * omega_dot) / i_dl;
+
+        let omega_dot = omega_dot + omega_dot_dot * DT;
+        let omega = omega + omega_dot * DT;
+        let theta_dot = theta_dot + theta_dot_dot * DT;
+        let theta = (theta + theta_dot * DT).clamp(-MAX_HANDLEBAR, MAX_HANDLEBAR);
+
+        let x_b = x_b - SPEED * DT * psi.sin();
+        let y_b = y_b + SPEED * DT * psi.cos();
+        let psi = wrap(psi + SPEED * DT * theta.tan() / L);
+        state.copy_from_slice(&[omega, omega_dot, theta, theta_dot, x_b, y_b, psi]);
+
+        let (xf, yf) = front_tyre(state);
+        let (gx, gy) = self.goal();
+        let at_goal = ((xf - gx).powi(2) + (yf - gy).powi(2)).sqrt() <= self.config.goal_radius;
+        let fallen = omega.is_nan() || omega.abs() > FALLEN;
+        let reward = if fallen {
+            -1.0
+        } else if at_goal {
+            0.01
+        } else {
+            let psi_g = self.angle_to_goal(state);
+            (4.0 - psi_g * psi_g) * 0.00004
+        };
+        Transition {
+            reward,
+            terminated: fallen || at_goal,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_uncontrolled_bicycle_falls_and_a_tilt_grows() {
+        let bike = Bicycle::new(BicycleConfig::default()).unwrap();
+        let mut state = [0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut steps = 0;
+        loop {
+            steps += 1;
+            let t = bike.step(&mut state, &[0.0, 0.0], &[0.5]);
+            if t.terminated {
+                assert_eq!(t.reward, -1.0);
+                break;
+            }
+            assert!(steps < 1000, "it should fall within 10 s");
+        }
+        assert!(state[0] > FALLEN, "it falls to the side it leaned to");
+    }
+
+    #[test]
+    fn riding_straight_north_reaches_the_goal_and_heading_is_observed() {
+        let mut observation = [0.0; 5];
+        Bicycle::new(BicycleConfig::default())
+            .unwrap()
+            .observe(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3], &mut observation);
+        // The bearing is taken from the front tyre, a little west of the back one.
+        assert!(
+            (observation[4] + 0.3).abs() < 0.01,
+            "the goal lies 0.3 rad to the right"
+        );
+        // Upright and straight: the front tyre starts 1.11 m north, within 10 m of a
+        // goal 12 m away after a metre of riding.
+        let bike = Bicycle::new(BicycleConfig {
+            goal_distance: 12.0,
+            ..BicycleConfig::default()
+        })
+        .unwrap();
+        let mut state = [0.0; 7];
+        let mut reached = false;
+        for _ in 0..100 {
+            let t = bike.step(&mut state, &[0.0, 0.0], &[0.5]);
+            if t.terminated {
+                reached = t.reward == 0.01;
+                break;
+            }
+        }
+        assert!(reached);
+    }
+
+    #[test]
+    fn the_handlebar_stops_at_80_degrees() {
+        let bike = Bicycle::new(BicycleConfig::default()).unwrap();
+        let mut state = [0.0, 0.0, 1.39, 10.0, 0.0, 0.0, 0.0];
+        bike.step(&mut state, &[2.0, 0.0], &[0.5]);
+        assert_eq!(state[2], MAX_HANDLEBAR);
+    }
+}

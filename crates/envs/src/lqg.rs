@@ -1,0 +1,632 @@
+//! LQG: a linear system observed through noise, filtered by a steady-state Kalman
+//! filter; the lecture's POMDP, whose optimum is known in closed form.
+//!
+//! ```text
+//! x' = A x + B u + w,   w ~ N(0, W)        stage cost  x'Qx + u'Ru
+//! y  = C x + v,         v ~ N(0, V)        the policy sees the estimate x̂ only
+//! ```
+//!
+//! Each step: observe `y = Cx + v`, filter `x̂ ← x̂⁻ + L(y − Cx̂⁻)` with the
+//! steady-state gain `L`, act `u = π(x̂)`, pay `x'Qx + u'Ru`, then `x ← Ax + Bu + w` and
+//! `x̂⁻ ← Ax̂ + Bu`; `x₀ = 0` and `x̂⁻₀ = 0`. A scenario's payoff is minus the average
+//! stage cost over the horizon (default 400). The internal state is `[x, x̂]` with `x̂`
+//! already filtered with the current observation, so a step pays, moves, observes the
+//! next `y` and filters it.
+//!
+//! | state       | meaning                                           |
+//! |-------------|---------------------------------------------------|
+//! | `0..n`      | the true state `x`                                |
+//! | `n..2n`     | the filtered estimate `x̂` (the observation)       |
+//!
+//! Noise (the scenario's normals): reset, `p` normals for the first observation noise;
+//! step, `n` normals for `w` then `p` for the next `v`, each scaled by a square root of
+//! its covariance. Actions are unbounded. Default: the double integrator (dt 0.1) of
+//! the lecture, `A = [[1, .1], [0, 1]]`, `B = [.005; .1]`, `C = [1 0]`, `Q = I`,
+//! `R = 0.1`, `W = 0.01 I`, `V = 0.1`, whose optimum is `J* = 0.508713`.
+//!
+//! Theory (all exact, no Monte Carlo): `P = DARE(A, B, Q, R)`, `K = (R + B'PB)⁻¹B'PA`;
+//! `Σ = DARE(A', C', W, V)`, `L = ΣC'(CΣC' + V)⁻¹`, `Σ⁺ = Σ − LCΣ`;
+//! `J* = tr(PW) + tr(K'(R + B'PB)KΣ⁺)`, reached by `u = −Kx̂`. The average cost of any
+//! gain `u = −Fx̂` follows from the stationary covariance `S` of `z = [x; x̂]`:
+//! `S = MSM' + G·diag(W, V)·G'` with `M = [[A, −BF], [LCA, (I−LC)A − BF]]` and
+//! `G = [[I, 0], [LC, L]]`; `J(F) = tr(Q S_xx) + tr(F'RF S_x̂x̂)`.
+
+use nalgebra::{Complex, DMatrix};
+use pegasus_core::{ActionSpace, Draws, Payoff, Simulator, Transition};
+use serde::Deserialize;
+
+/// The system matrices (`--env-config`), as nested lists of rows.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LqgConfig {
+    /// Dynamics, n × n.
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    /// Input matrix, n × m.
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    /// Observation matrix, p × n.
+    #[serde(rename = "C")]
+    pub c: Vec<Vec<f64>>,
+    /// State cost, n × n, symmetric positive semi-definite.
+    #[serde(rename = "Q")]
+    pub q: Vec<Vec<f64>>,
+    /// Input cost, m × m, symmetric positive definite.
+    #[serde(rename = "R")]
+    pub r: Vec<Vec<f64>>,
+    /// Process noise covariance, n × n, symmetric positive semi-definite.
+    #[serde(rename = "W")]
+    pub w: Vec<Vec<f64>>,
+    /// Observation noise covariance, p × p, symmetric positive definite.
+    #[serde(rename = "V")]
+    pub v: Vec<Vec<f64>>,
+}
+
+impl Default for LqgConfig {
+    fn default() -> Self {
+        LqgConfig {
+            a: vec![vec![1.0, 0.1], vec![0.0, 1.0]],
+            b: vec![vec![0.005], vec![0.1]],
+            c: vec![vec![1.0, 0.0]],
+            q: vec![vec![1.0, 0.0], vec![0.0, 1.0]],
+            r: vec![vec![0.1]],
+            w: vec![vec![0.01, 0.0], vec![0.0, 0.01]],
+            v: vec![vec![0.1]],
+        }
+    }
+}
+
+/// The closed-form solution of an LQG system.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LqgOptimum {
+    /// `K`: the optimal control is `u = −K x̂` (m × n).
+    pub gain: DMatrix<f64>,
+    /// `L`: the steady-state Kalman gain (n × p).
+    pub kalman_gain: DMatrix<f64>,
+    /// `J*`: the optimal average stage cost.
+    pub average_cost: f64,
+    /// `tr(PW)`: the average cost of full-state LQR, a lower bound.
+    pub lqr_average_cost: f64,
+}
+
+/// The LQG environment.
+#[derive(Clone, Debug)]
+pub struct Lqg {
+    n: usize,
+    m: usize,
+    p: usize,
+    matrices: Matrices,
+    optimum: LqgOptimum,
+    // Row-major copies for the step.
+    rows: Rows,
+}
+
+#[derive(Clone, Debug)]
+struct Matrices {
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    c: DMatrix<f64>,
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    w: DMatrix<f64>,
+    v: DMatrix<f64>,
+}
+
+#[derive(Clone, Debug)]
+struct Rows {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    q: Vec<f64>,
+    r: Vec<f64>,
+    l: Vec<f64>,
+    w_root: Vec<f64>,
+    v_root: Vec<f64>,
+}
+
+fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    m.transpose().as_slice().to_vec()
+}
+
+/// `out = M x` for the row-major `rows × cols` matrix `m`.
+#[inline(always)]
+fn mul(out: &mut [f64], m: &[f64], x: &[f64]) {
+    let cols = x.len();
+    for (o, row) in out.iter_mut().zip(m.chunks_exact(cols)) {
+        let mut sum = 0.0;
+        for (a, b) in row.iter().zip(x) {
+            sum += a * b;
+        }
+        *o = sum;
+    }
+}
+
+/// `x' M x` for the row-major square `m`.
+#[inline(always)]
+fn quadratic(m: &[f64], x: &[f64]) -> f64 {
+    let n = x.len();
+    let mut total = 0.0;
+    for (i, row) in m.chunks_exact(n).enumerate() {
+        let mut sum = 0.0;
+        for (a, b) in row.iter().zip(x) {
+            sum += a * b;
+        }
+        total += x[i] * sum;
+    }
+    total
+}
+
+impl Lqg {
+    /// The LQG system of `config`, validated and solved.
+    pub fn new(config: LqgConfig) -> Result<Lqg, String> {
+        let a = matrix("A", &config.a, None, None)?;
+        let n = a.nrows();
+        if n == 0 || a.ncols() != n {
+            return Err(format!(
+                "matrix A must be square and non-empty, not {}×{}",
+                a.nrows(),
+                a.ncols()
+            ));
+        }
+        let b = matrix("B", &config.b, Some(n), None)?;
+        let m = b.ncols();
+        let c = matrix("C", &config.c, None, Some(n))?;
+        let p = c.nrows();
+        if m == 0 || p == 0 {
+            return Err("matrices B and C need at least one column and one row".into());
+        }
+        if n.max(p) > MAX_SMALL {
+            return Err(format!(
+                "matrix A: at most {MAX_SMALL} states and observations, not {}",
+                n.max(p)
+            ));
+        }
+        let q = matrix("Q", &config.q, Some(n), Some(n))?;
+        let r = matrix("R", &config.r, Some(m), Some(m))?;
+        let w = matrix("W", &config.w, Some(n), Some(n))?;
+        let v = matrix("V", &config.v, Some(p), Some(p))?;
+        check_symmetric_definite("Q", &q, false)?;
+        check_symmetric_definite("R", &r, true)?;
+        check_symmetric_definite("W", &w, false)?;
+        check_symmetric_definite("V", &v, true)?;
+        check_stabilizable(&a, &b).map_err(|lambda| {
+            format!("matrix B: the pair (A, B) is not stabilizable: the mode {lambda} of A cannot be steered")
+        })?;
+        check_stabilizable(&a.transpose(), &c.transpose()).map_err(|lambda| {
+            format!("matrix C: the pair (A, C) is not detectable: the mode {lambda} of A is not observed")
+        })?;
+        check_stabilizable(&a.transpose(), &q).map_err(|lambda| {
+            format!("matrix Q: the unstable mode {lambda} of A carries no cost, so the optimal control leaves it unstable")
+        })?;
+        check_stabilizable(&a, &w).map_err(|lambda| {
+            format!("matrix W: the unstable mode {lambda} of A has no process noise, so the Kalman filter does not converge")
+        })?;
+
+        let matrices = Matrices {
+            a,
+            b,
+            c,
+            q,
+            r,
+            w,
+            v,
+        };
+        let optimum = solve(&matrices)?;
+        let rows = Rows {
+            a: row_major(&matrices.a),
+            b: row_major(&matrices.b),
+            c: row_major(&matrices.c),
+            q: row_major(&matrices.q),
+            r: row_major(&matrices.r),
+            l: row_major(&optimum.kalman_gain),
+            w_root: row_major(&symmetric_root(&matrices.w)),
+            v_root: row_major(&symmetric_root(&matrices.v)),
+        };
+        Ok(Lqg {
+            n,
+            m,
+            p,
+            matrices,
+            optimum,
+            rows,
+        })
+    }
+
+    /// The optimal controller and its cost.
+    pub fn optimum(&self) -> &LqgOptimum {
+        &self.optimum
+    }
+
+    /// The exact average stage cost of the linear policy `u = G x̂` (a policy file's
+    /// weights), or `None` if the closed loop is unstable (the cost grows without bound).
+    pub fn average_cost_of_policy(&self, gain: &DMatrix<f64>) -> Option<f64> {
+        average_cost(&self.matrices, &self.optimum.kalman_gain, &(-gain))
+    }
+}
+
+/// A matrix from nested lists, with its expected shape checked.
+fn matrix(
+    name: &str,
+    rows: &[Vec<f64>],
+    nrows: Option<usize>,
+    ncols: Option<usize>,
+) -> Result<DMatrix<f64>, String> {
+    let width = rows.first().map_or(0, Vec::len);
+    for (i, row) in rows.iter().enumerate() {
+        if row.len() != width {
+            return Err(format!(
+                "matrix {name}: row {i} has {} entries, row 0 has {width}",
+                row.len()
+            ));
+        }
+        if let Some(bad) = row.iter().find(|x| !x.is_finite()) {
+            return Err(format!(
+                "matrix {name}: row {i} holds the non-finite number {bad}"
+            ));
+        }
+    }
+    if let Some(expected) = nrows
+        && rows.len() != expected
+    {
+        return Err(format!(
+            "matrix {name} has {} rows, expected {expected}",
+            rows.len()
+        ));
+    }
+    if let Some(expected) = ncols
+        && width != expected
+    {
+        return Err(format!(
+            "matrix {name} has {width} columns, expected {expected}"
+        ));
+    }
+    Ok(DMatrix::from_fn(rows.len(), width, |i, j| rows[i][j]))
+}
+
+/// Symmetric, and positive definite (`strict`) or semi-definite.
+fn check_symmetric_definite(name: &str, m: &DMatrix<f64>, strict: bool) -> Result<(), String> {
+    let scale = m.amax().max(1.0);
+    if (m - m.transpose()).amax() > 1e-12 * scale {
+        return Err(format!("matrix {name} is not symmetric"));
+    }
+    let smallest = m.clone().symmetric_eigenvalues().min();
+    let tolerance = 1e-12 * scale;
+    if strict && smallest <= tolerance {
+        return Err(format!(
+            "matrix {name} is not positive definite (smallest eigenvalue {smallest:e})"
+        ));
+    }
+    if !strict && smallest < -tolerance {
+        return Err(format!(
+            "matrix {name} is not positive semi-definite (smallest eigenvalue {smallest:e})"
+        ));
+    }
+    Ok(())
+}
+
+/// The Popov–Belevitch–Hautus test: every eigenvalue `λ` of `a` with `|λ| ≥ 1` has
+/// `rank [a − λI, b] = n`. Returns the first offending eigenvalue.
+fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), Complex<f64>> {
+    let n = a.nrows();
+    let complex = |m: &DMatrix<f64>| m.map(|x| Complex::new(x, 0.0));
+    for lambda in a.complex_eigenvalues().iter() {
+        if lambda.norm() < 1.0 - 1e-9 {
+            continue;
+        }
+        let mut pencil = DMatrix::<Complex<f64>>::zeros(n, n + b.ncols());
+        pencil
+            .view_mut((0, 0), (n, n))
+            .copy_from(&(complex(a) - DMatrix::identity(n, n) * *lambda));
+        pencil
+            .view_mut((0, n), (n, b.ncols()))
+            .copy_from(&complex(b));
+        let singular = pencil.singular_values();
+        let largest = singular.max().max(1.0);
+        let rank = singular.iter().filter(|s| **s > 1e-9 * largest).count();
+        if rank < n {
+            return Err(*lambda);
+        }
+    }
+    Ok(())
+}
+
+/// A square root `S` of a symmetric positive semi-definite `m` (`S S' = m`), from its
+/// eigendecomposition so that singular covariances work too.
+fn symmetric_root(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let eigen = m.clone().symmetric_eigen();
+    let roots = eigen.eigenvalues.map(|l| l.max(0.0).sqrt());
+    &eigen.eigenvectors * DMatrix::from_diagonal(&roots)
+}
+
+fn spectral_radius(m: &DMatrix<f64>) -> f64 {
+    m.complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max)
+}
+
+/// The stabilizing solution of `X = A'XA − A'XB(R + B'XB)⁻¹B'XA + Q` by the
+/// structure-preserving doubling algorithm (Chu, Fan & Lin 2005), which converges
+/// quadratically.
+fn dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, String> {
+    let n = a.nrows();
+    let r_inv = r.clone().try_inverse().ok_or("R is singular")?;
+    let mut ak = a.clone();
+    let mut gk = b * r_inv * b.transpose();
+    let mut hk = q.clone();
+    for _ in 0..200 {
+        let inverse = (DMatrix::identity(n, n) + &gk * &hk)
+            .try_inverse()
+            .ok_or("the doubling iteration met a singular matrix")?;
+        let a_next = &ak * &inverse * &ak;
+        let g_next = &gk + &ak * &inverse * &gk * ak.transpose();
+        let h_next = &hk + ak.transpose() * &hk * &inverse * &ak;
+        let change = (&h_next - &hk).amax();
+        ak = a_next;
+        gk = g_next;
+        hk = h_next;
+        if !hk.iter().all(|x| x.is_finite()) {
+            return Err("the Riccati iteration diverged".into());
+        }
+        if change <= 1e-15 * hk.amax().max(1.0) {
+            return Ok((&hk + hk.transpose()) * 0.5);
+        }
+    }
+    Err("the Riccati iteration did not converge".into())
+}
+
+/// Solves the control and filter Riccati equations and the optimal cost.
+fn solve(s: &Matrices) -> Result<LqgOptimum, String> {
+    let p = dare(&s.a, &s.b, &s.q, &s.r).map_err(|e| format!("control Riccati equation: {e}"))?;
+    let btpb = s.b.transpose() * &p * &s.b;
+    let k =
+        (&s.r + &btpb).try_inverse().ok_or("R + B'PB is singular")? * s.b.transpose() * &p * &s.a;
+    let sigma = dare(&s.a.transpose(), &s.c.transpose(), &s.w, &s.v)
+        .map_err(|e| format!("filter Riccati equation: {e}"))?;
+    let innovation = &s.c * &sigma * s.c.transpose() + &s.v;
+    let l = &sigma * s.c.transpose() * innovation.try_inverse().ok_or("CΣC' + V is singular")?;
+    let sigma_posterior = &sigma - &l * &s.c * &sigma;
+    let lqr = (&p * &s.w).trace();
+    let average_cost = lqr + (k.transpose() * (&s.r + &btpb) * &k * &sigma_posterior).trace();
+    if spectral_radius(&(&s.a - &s.b * &k)) >= 1.0 {
+        return Err("matrix Q: the optimal control does not stabilize the system".into());
+    }
+    let n = s.a.nrows();
+    if spectral_radius(&((DMatrix::identity(n, n) - &l * &s.c) * &s.a)) >= 1.0 {
+        return Err("matrix W: the Kalman filter's error dynamics are unstable".into());
+    }
+    Ok(LqgOptimum {
+        gain: k,
+        kalman_gain: l,
+        average_cost,
+        lqr_average_cost: lqr,
+    })
+}
+
+/// The exact average stage cost of `u = −F x̂` with the filter gain `l`, or `None`
+/// when the closed loop is unstable.
+fn average_cost(s: &Matrices, l: &DMatrix<f64>, f: &DMatrix<f64>) -> Option<f64> {
+    let (n, p) = (s.a.nrows(), s.c.nrows());
+    let bf = &s.b * f;
+    let lc = l * &s.c;
+    let mut closed = DMatrix::zeros(2 * n, 2 * n);
+    closed.view_mut((0, 0), (n, n)).copy_from(&s.a);
+    closed.view_mut((0, n), (n, n)).copy_from(&(-&bf));
+    closed.view_mut((n, 0), (n, n)).copy_from(&(&lc * &s.a));
+    closed
+        .view_mut((n, n), (n, n))
+        .copy_from(&((DMatrix::identity(n, n) - &lc) * &s.a - &bf));
+    if spectral_radius(&closed) >= 1.0 {
+        return None;
+    }
+    let mut g = DMatrix::zeros(2 * n, n + p);
+    g.view_mut((0, 0), (n, n))
+        .copy_from(&DMatrix::identity(n, n));
+    g.view_mut((n, 0), (n, n)).copy_from(&lc);
+    g.view_mut((n, n), (n, p)).copy_from(l);
+    let mut noise = DMatrix::zeros(n + p, n + p);
+    noise.view_mut((0, 0), (n, n)).copy_from(&s.w);
+    noise.view_mut((n, n), (p, p)).copy_from(&s.v);
+    // S = Σ_k M^k N M'^k, by doubling: S ← S + M S M', M ← M².
+    let mut covariance = &g * noise * g.transpose();
+    let mut power = closed;
+    for _ in 0..200 {
+        let next = &covariance + &power * &covariance * power.transpose();
+        let change = (&next - &covariance).amax();
+        covariance = next;
+        power = &power * &power;
+        if change <= 1e-16 * covariance.amax() {
+            break;
+        }
+    }
+    let sxx = covariance.view((0, 0), (n, n));
+    let shh = covariance.view((n, n), (n, n));
+    Some((&s.q * sxx).trace() + (f.transpose() * &s.r * f * shh).trace())
+}
+
+impl Simulator for Lqg {
+    fn id(&self) -> &'static str {
+        "lqg"
+    }
+
+    fn state_dim(&self) -> usize {
+        2 * self.n
+    }
+
+    fn observation_dim(&self) -> usize {
+        self.n
+    }
+
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Continuous {
+            low: vec![f64::NEG_INFINITY; self.m],
+            high: vec![f64::INFINITY; self.m],
+        }
+    }
+
+    fn default_horizon(&self) -> usize {
+        400
+    }
+
+    fn payoff(&self) -> Payoff {
+        Payoff::Average
+    }
+
+    fn reset_draws(&self) -> Draws {
+        Draws::normals(self.p)
+    }
+
+    fn step_draws(&self) -> Draws {
+        Draws::normals(self.n + self.p)
+    }
+
+    fn reset(&self, noise: &[f64], state: &mut [f64]) {
+        // x₀ = 0, x̂⁻₀ = 0: the first estimate is L(C·0 + v₀) = L v₀.
+        let (x, estimate) = state.split_at_mut(self.n);
+        x.fill(0.0);
+        let mut v = [0.0; MAX_SMALL];
+        mul(&mut v[..self.p], &self.rows.v_root, noise);
+        mul(estimate, &self.rows.l, &v[..self.p]);
+    }
+
+    fn observe(&self, state: &[f64], observation: &mut [f64]) {
+        observation.copy_from_slice(&state[self.n..]);
+    }
+
+    fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
+        let (n, p) = (self.n, self.p);
+        let rows = &self.rows;
+        let cost = quadratic(&rows.q, &state[..n]) + quadratic(&rows.r, action);
+
+        let mut buffers = [[0.0; MAX_SMALL]; 4];
+        let [next_x, prior, noise_term, innovation] = &mut buffers;
+        // x' = A x + B u + W^½ ε_w
+        mul(&mut next_x[..n], &rows.a, &state[..n]);
+        mul(&mut noise_term[..n], &rows.b, action);
+        mul(&mut innovation[..n], &rows.w_root, &noise[..n]);
+        for i in 0..n {
+            next_x[i] += noise_term[i] + innovation[i];
+        }
+        // x̂⁻ = A x̂ + B u
+        mul(&mut prior[..n], &rows.a, &state[n..]);
+        for i in 0..n {
+            prior[i] += noise_term[i];
+        }
+        // y − C x̂⁻ = C x' + V^½ ε_v − C x̂⁻
+        mul(&mut innovation[..p], &rows.c, &next_x[..n]);
+        mul(&mut noise_term[..p], &rows.v_root, &noise[n..n + p]);
+        let mut predicted = [0.0; MAX_SMALL];
+        mul(&mut predicted[..p], &rows.c, &prior[..n]);
+        for i in 0..p {
+            innovation[i] += noise_term[i] - predicted[i];
+        }
+        // x̂ = x̂⁻ + L (y − C x̂⁻)
+        mul(&mut noise_term[..n], &rows.l, &innovation[..p]);
+        state[..n].copy_from_slice(&next_x[..n]);
+        for i in 0..n {
+            state[n + i] = prior[i] + noise_term[i];
+        }
+        Transition {
+            reward: -cost,
+            terminated: false,
+        }
+    }
+}
+
+/// The largest state or observation dimension the step's stack buffers hold.
+const MAX_SMALL: usize = 32;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_double_integrator_has_the_lecture_optimum() {
+        let lqg = Lqg::new(LqgConfig::default()).unwrap();
+        let optimum = lqg.optimum();
+        assert!(
+            (optimum.gain[(0, 0)] - 2.5857).abs() < 1e-4,
+            "{}",
+            optimum.gain
+        );
+        assert!(
+            (optimum.gain[(0, 1)] - 3.4434).abs() < 1e-4,
+            "{}",
+            optimum.gain
+        );
+        assert!((optimum.kalman_gain[(0, 0)] - 0.3316).abs() < 1e-4);
+        assert!((optimum.kalman_gain[(1, 0)] - 0.2585).abs() < 1e-4);
+        assert!(
+            (optimum.average_cost - 0.508713).abs() < 5e-7,
+            "{}",
+            optimum.average_cost
+        );
+        assert!((optimum.lqr_average_cost - 0.179207).abs() < 5e-7);
+        // The Lyapunov route gives the closed form at the optimal gain.
+        let exact = lqg.average_cost_of_policy(&(-&optimum.gain)).unwrap();
+        assert!((exact - optimum.average_cost).abs() < 1e-12, "{exact}");
+        // Any other gain costs more; an unstable one has no finite cost.
+        let worse = lqg.average_cost_of_policy(&(-&optimum.gain * 0.8)).unwrap();
+        assert!(worse > optimum.average_cost);
+        assert_eq!(
+            lqg.average_cost_of_policy(&DMatrix::from_row_slice(1, 2, &[5.0, 0.0])),
+            None
+        );
+    }
+
+    #[test]
+    fn bad_systems_are_refused_naming_the_matrix() {
+        let with = |edit: fn(&mut LqgConfig)| {
+            let mut config = LqgConfig::default();
+            edit(&mut config);
+            Lqg::new(config).unwrap_err()
+        };
+        assert_eq!(
+            with(|c| c.b = vec![vec![0.0, 1.0]]),
+            "matrix B has 1 rows, expected 2"
+        );
+        assert_eq!(
+            with(|c| c.a[1] = vec![1.0]),
+            "matrix A: row 1 has 1 entries, row 0 has 2"
+        );
+        assert_eq!(
+            with(|c| c.w = vec![vec![0.01, 0.001], vec![0.0, 0.01]]),
+            "matrix W is not symmetric"
+        );
+        assert!(with(|c| c.v = vec![vec![0.0]]).starts_with("matrix V is not positive definite"));
+        assert!(
+            with(|c| c.q = vec![vec![1.0, 2.0], vec![2.0, 1.0]])
+                .starts_with("matrix Q is not positive semi-definite")
+        );
+        // Velocity unobserved, position uncontrolled.
+        assert!(
+            with(|c| c.b = vec![vec![0.0], vec![0.0]])
+                .starts_with("matrix B: the pair (A, B) is not stabilizable")
+        );
+        assert!(
+            with(|c| c.c = vec![vec![0.0, 0.0]])
+                .starts_with("matrix C: the pair (A, C) is not detectable")
+        );
+    }
+
+    #[test]
+    fn the_noiseless_step_follows_the_equations() {
+        let lqg = Lqg::new(LqgConfig::default()).unwrap();
+        let mut state = [1.0, -0.5, 0.8, -0.4];
+        let t = lqg.step(&mut state, &[0.3], &[0.0; 3]);
+        // cost = x'Qx + u'Ru = 1 + 0.25 + 0.1·0.09
+        assert!((t.reward + 1.259).abs() < 1e-15);
+        let x = [1.0 - 0.05 + 0.0015, -0.5 + 0.03];
+        let prior = [0.8 - 0.04 + 0.0015, -0.4 + 0.03];
+        let l = &lqg.optimum().kalman_gain;
+        let innovation = x[0] - prior[0];
+        assert!((state[0] - x[0]).abs() < 1e-15 && (state[1] - x[1]).abs() < 1e-15);
+        assert!((state[2] - (prior[0] + l[(0, 0)] * innovation)).abs() < 1e-15);
+        assert!((state[3] - (prior[1] + l[(1, 0)] * innovation)).abs() < 1e-15);
+    }
+}
