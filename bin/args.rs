@@ -44,6 +44,15 @@ pub enum Command {
     #[command(after_help = "Example:\n  \
         pegasus train --env cartpole --optimizer fd --scenarios 64 --seed 1 --out run --json")]
     Train(TrainArgs),
+    /// Several optimizers on one environment and rollout budget, side by side.
+    #[command(after_help = "Example:\n  \
+        pegasus compare --env lqg --scenarios 50 --seed 1 --rollouts 100000")]
+    Compare(CompareArgs),
+    /// V̂ along a line through parameter space, on fixed scenarios and on fresh random
+    /// numbers at every point; a table and an SVG.
+    #[command(after_help = "Example:\n  \
+        pegasus landscape --env lqg --scenarios 20 --seed 1 --from run/policy.json --svg line.svg")]
+    Landscape(LandscapeArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -143,8 +152,20 @@ pub struct EvalArgs {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum OptimizerName {
-    /// Finite-difference gradient ascent with a batched line search.
+    /// Finite-difference gradient ascent (BFGS directions) with a batched line search.
     Fd,
+    /// Nelder–Mead simplex search, batched, with restarts.
+    NelderMead,
+    /// CMA-ES with Hansen's default constants.
+    Cmaes,
+    /// Augmented Random Search (V1; V2 with --ars-v2).
+    Ars,
+    /// Simultaneous perturbation stochastic approximation.
+    Spsa,
+    /// Random search around the best point: the floor.
+    RandomSearch,
+    /// REINFORCE on fresh random numbers every episode (the stochastic baseline).
+    Reinforce,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -155,32 +176,11 @@ pub enum PolicyKindArg {
     Gaussian,
 }
 
-#[derive(Debug, Args)]
-pub struct TrainArgs {
-    #[command(flatten)]
-    pub objective: ObjectiveArgs,
-    /// The optimizer.
-    #[arg(long, value_enum, default_value_t = OptimizerName::Fd)]
-    pub optimizer: OptimizerName,
-    /// Directory for policy.json, summary.json and history.jsonl (created if missing).
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Objective evaluations allowed (one per candidate; each is m rollouts).
-    #[arg(long, value_name = "N", default_value_t = 2000, value_parser = positive_count, allow_negative_numbers = true)]
-    pub budget: usize,
-    /// Policy file to start from [default: all parameters zero].
-    #[arg(long, value_name = "FILE")]
-    pub init: Option<PathBuf>,
-    /// Policy class (ignored with --init, which brings its own).
-    #[arg(long, value_enum, default_value_t = PolicyKindArg::Linear)]
-    pub policy_kind: PolicyKindArg,
-    /// Give the policy an offset b [default: per environment].
-    #[arg(long, conflicts_with = "no_bias")]
-    pub bias: bool,
-    /// A pure gain u = W·x, without offset.
-    #[arg(long)]
-    pub no_bias: bool,
-    /// Initial step length (fd: the first step along the gradient).
+/// Optimizer hyperparameters; each applies to the optimizer its name starts with.
+#[derive(Clone, Debug, Args)]
+pub struct SearchArgs {
+    /// Initial step: fd's first step, nelder-mead's simplex edge, cmaes's σ₀, ars's and
+    /// random-search's exploration σ, spsa's perturbation c.
     #[arg(long, value_name = "STEP", default_value_t = 1.0)]
     pub step: f64,
     /// fd: relative difference step h.
@@ -192,12 +192,135 @@ pub struct TrainArgs {
     /// fd: plain gradient ascent instead of BFGS directions.
     #[arg(long)]
     pub fd_steepest: bool,
+    /// nelder-mead: Gao & Han's adaptive coefficients.
+    #[arg(long)]
+    pub nm_adaptive: bool,
+    /// nelder-mead: restarts after the simplex collapses.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub nm_restarts: usize,
+    /// cmaes: population λ [default: 4 + ⌊3 ln n⌋].
+    #[arg(long, value_name = "LAMBDA")]
+    pub cmaes_population: Option<usize>,
+    /// ars: step size α [default: half of --step].
+    #[arg(long, value_name = "ALPHA")]
+    pub ars_step_size: Option<f64>,
+    /// ars: directions N per iteration.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    pub ars_directions: usize,
+    /// ars: top directions b kept.
+    #[arg(long, value_name = "B", default_value_t = 4)]
+    pub ars_top: usize,
+    /// ars: V2, normalize the policy's inputs by their running statistics.
+    #[arg(long)]
+    pub ars_v2: bool,
+    /// spsa: how far the first step moves the largest parameter [default: --step].
+    #[arg(long, value_name = "STEP")]
+    pub spsa_initial_step: Option<f64>,
+    /// reinforce: Adam's learning rate.
+    #[arg(long, value_name = "RATE", default_value_t = 0.05)]
+    pub learning_rate: f64,
+    /// reinforce: episodes per update.
+    #[arg(long, value_name = "N", default_value_t = 16, value_parser = positive_count)]
+    pub reinforce_batch: usize,
+    /// reinforce (gaussian policies): initial action standard deviation.
+    #[arg(long, value_name = "SIGMA", default_value_t = 0.5)]
+    pub reinforce_std: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub objective: ObjectiveArgs,
+    /// The optimizer.
+    #[arg(long, value_enum, default_value_t = OptimizerName::Fd)]
+    pub optimizer: OptimizerName,
+    #[command(flatten)]
+    pub search: SearchArgs,
+    /// Directory for policy.json, summary.json, history.jsonl and checkpoint.json
+    /// (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Continue the run whose checkpoint.json is in --out (same arguments otherwise).
+    #[arg(long)]
+    pub resume: bool,
+    /// Objective evaluations allowed (one per candidate, each m rollouts); episodes
+    /// for reinforce.
+    #[arg(long, value_name = "N", default_value_t = 2000, value_parser = positive_count, allow_negative_numbers = true)]
+    pub budget: usize,
+    /// Policy file to start from [default: all parameters zero].
+    #[arg(long, value_name = "FILE")]
+    pub init: Option<PathBuf>,
+    /// Policy class (ignored with --init, which brings its own; reinforce uses the
+    /// stochastic class that fits the actions).
+    #[arg(long, value_enum, default_value_t = PolicyKindArg::Linear)]
+    pub policy_kind: PolicyKindArg,
+    /// Give the policy an offset b [default: per environment].
+    #[arg(long, conflicts_with = "no_bias")]
+    pub bias: bool,
+    /// A pure gain u = W·x, without offset.
+    #[arg(long)]
+    pub no_bias: bool,
     /// Held-out scenarios for the final report (from the same seed, disjoint).
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count, allow_negative_numbers = true)]
     pub heldout_scenarios: usize,
     /// Print a line per batch on stderr.
     #[arg(long)]
     pub progress: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub objective: ObjectiveArgs,
+    /// Rollouts each optimizer may spend (PEGASUS ones: rollouts / m evaluations).
+    #[arg(long, value_name = "R", value_parser = positive_count)]
+    pub rollouts: usize,
+    /// Optimizers to run.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "fd,nelder-mead,cmaes,ars,spsa,random-search,reinforce"
+    )]
+    pub optimizers: Vec<OptimizerName>,
+    #[command(flatten)]
+    pub search: SearchArgs,
+    /// Give the policy an offset b [default: per environment].
+    #[arg(long, conflicts_with = "no_bias")]
+    pub bias: bool,
+    /// A pure gain u = W·x, without offset.
+    #[arg(long)]
+    pub no_bias: bool,
+    /// Held-out scenarios for the report.
+    #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count)]
+    pub heldout_scenarios: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct LandscapeArgs {
+    #[command(flatten)]
+    pub objective: ObjectiveArgs,
+    /// Policy file at the centre of the line [default: all parameters zero].
+    #[arg(long, value_name = "FILE")]
+    pub from: Option<PathBuf>,
+    /// Policy file whose parameters give the direction [default: a random unit one].
+    #[arg(long, value_name = "FILE")]
+    pub direction: Option<PathBuf>,
+    /// Points along the line.
+    #[arg(long, value_name = "P", default_value_t = 41, value_parser = positive_count)]
+    pub points: usize,
+    /// The line runs from −SPAN to +SPAN along the direction.
+    #[arg(long, value_name = "SPAN", default_value_t = 1.0)]
+    pub span: f64,
+    /// Where to draw the SVG.
+    #[arg(long, value_name = "FILE", default_value = "landscape.svg")]
+    pub svg: PathBuf,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

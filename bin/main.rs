@@ -2,12 +2,15 @@
 
 mod args;
 mod bench;
+mod compare;
 mod envs;
 mod eval;
+mod landscape;
 mod lqg;
 mod setup;
 mod sim;
 mod train;
+mod training;
 mod worker;
 
 use std::process::ExitCode;
@@ -37,6 +40,8 @@ fn main() -> ExitCode {
         Command::Sim(SimCommand::Step { env }) => sim::step(env),
         Command::Eval(args) => eval::eval(args),
         Command::Train(args) => train::train(args),
+        Command::Compare(args) => compare::compare(args),
+        Command::Landscape(args) => landscape::landscape(args),
         Command::Worker(args) => worker::worker(args),
         Command::Bench(args) => bench::bench(args),
         Command::LqgOptimum(args) => lqg::optimum(args),

@@ -7,4 +7,5 @@ mod determinism;
 mod farm;
 mod gymnasium_fixtures;
 mod lqg;
+mod optimizers;
 mod training;

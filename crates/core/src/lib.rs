@@ -68,7 +68,7 @@ pub use evaluation::{
 };
 pub use normal::standard_normal_quantile;
 pub use policy::{PolicyClass, PolicyError, PolicyFile, PolicyKind, logistic, softmax};
-pub use rollout::{Episode, Horizon, Workspace, rollout};
+pub use rollout::{Episode, Horizon, StepView, Workspace, rollout, rollout_observed};
 pub use scenario::{Channel, Draws, NoiseTape, ScenarioNoise, ScenarioSet, Split, slices};
 pub use simulator::{ActionSpace, Payoff, Simulator, Transition, validate_action};
 pub use task::{Environment, NoiseCache, Task, TaskError};

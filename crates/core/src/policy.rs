@@ -22,6 +22,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::rollout::StepView;
 use crate::scenario::Draws;
 use crate::simulator::ActionSpace;
 
@@ -252,6 +253,53 @@ impl PolicyClass {
             }
             (PolicyKind::Gaussian, ActionSpace::Discrete(_)) => {
                 unreachable!("PolicyClass::new refuses gaussian policies on discrete actions")
+            }
+        }
+    }
+
+    /// Whether actions are drawn at random (everything but `linear`): what REINFORCE's
+    /// likelihood-ratio gradient needs.
+    pub fn is_stochastic(&self) -> bool {
+        self.kind != PolicyKind::Linear
+    }
+
+    /// Adds `∇θ log π(a | x)` of one step (`a` the action taken, drawn with the step's
+    /// policy noise) to `gradient`, laid out as θ. Gaussian actions are scored before
+    /// clipping, as usual. A `linear` policy has no score and adds nothing.
+    pub fn add_log_prob_gradient(&self, theta: &[f64], step: &StepView<'_>, gradient: &mut [f64]) {
+        let k = self.output_dim;
+        let z = &step.outputs[..k];
+        let mut dz = vec![0.0; k];
+        match self.kind {
+            PolicyKind::Linear => return,
+            PolicyKind::Logistic => dz[0] = step.action[0] - logistic(z[0]),
+            PolicyKind::Softmax => {
+                softmax(z, &mut dz);
+                let taken = step.action[0] as usize;
+                for (j, d) in dz.iter_mut().enumerate() {
+                    *d = f64::from(u8::from(j == taken)) - *d;
+                }
+            }
+            PolicyKind::Gaussian => {
+                let log_std = self.log_std(theta);
+                let offset = gradient.len() - k;
+                for j in 0..k {
+                    let epsilon = step.policy_noise[j];
+                    dz[j] = epsilon / log_std[j].exp();
+                    gradient[offset + j] += epsilon * epsilon - 1.0;
+                }
+            }
+        }
+        let n = self.input_dim;
+        for (j, d) in dz.iter().enumerate() {
+            for (g, x) in gradient[j * n..(j + 1) * n]
+                .iter_mut()
+                .zip(step.observation)
+            {
+                *g += d * x;
+            }
+            if self.bias {
+                gradient[k * n + j] += d;
             }
         }
     }
@@ -504,6 +552,107 @@ mod tests {
         // μ = 0.5, σ = e^0 = 1, ε = 0.25.
         gaussian.act(&[0.5, 0.0], &[1.0], &[0.25], &mut z[..1], &mut a);
         assert_eq!(a[0], 0.75);
+    }
+
+    /// Central differences of `log π(a | x)` in θ, to check the analytic score.
+    fn numeric_score(class: &PolicyClass, theta: &[f64], x: &[f64], a: &[f64]) -> Vec<f64> {
+        let log_prob = |theta: &[f64]| {
+            let mut z = vec![0.0; class.output_dim()];
+            class.outputs(theta, x, &mut z);
+            match class.kind() {
+                PolicyKind::Logistic => {
+                    let p = logistic(z[0]);
+                    if a[0] == 1.0 { p.ln() } else { (1.0 - p).ln() }
+                }
+                PolicyKind::Softmax => {
+                    let mut p = vec![0.0; z.len()];
+                    softmax(&z, &mut p);
+                    p[a[0] as usize].ln()
+                }
+                _ => {
+                    // The density of the raw sample z + s ε held fixed.
+                    let k = z.len();
+                    let log_std = &theta[theta.len() - k..];
+                    (0..k)
+                        .map(|j| {
+                            let raw = a[j];
+                            let s = log_std[j].exp();
+                            -((raw - z[j]) / s).powi(2) / 2.0 - log_std[j]
+                        })
+                        .sum()
+                }
+            }
+        };
+        (0..theta.len())
+            .map(|i| {
+                let h = 1e-6;
+                let mut plus = theta.to_vec();
+                let mut minus = theta.to_vec();
+                plus[i] += h;
+                minus[i] -= h;
+                (log_prob(&plus) - log_prob(&minus)) / (2.0 * h)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn score_functions_match_numeric_derivatives() {
+        let x = [0.3, -1.2];
+        let cases = [
+            (
+                PolicyKind::Logistic,
+                ActionSpace::Discrete(2),
+                vec![0.4, -0.2, 0.1],
+                vec![0.7],
+                vec![1.0],
+            ),
+            (
+                PolicyKind::Softmax,
+                ActionSpace::Discrete(3),
+                vec![0.4, -0.2, 0.1, 0.3, -0.5, 0.2, 0.0, 0.1, -0.1],
+                vec![0.5],
+                vec![1.0],
+            ),
+        ];
+        for (kind, space, theta, noise, action) in cases {
+            let class = PolicyClass::new(kind, 2, space, true).unwrap();
+            let mut z = vec![0.0; class.output_dim()];
+            class.outputs(&theta, &x, &mut z);
+            let step = StepView {
+                observation: &x,
+                outputs: &z,
+                policy_noise: &noise,
+                action: &action,
+            };
+            let mut analytic = vec![0.0; theta.len()];
+            class.add_log_prob_gradient(&theta, &step, &mut analytic);
+            let numeric = numeric_score(&class, &theta, &x, &action);
+            for (a, n) in analytic.iter().zip(&numeric) {
+                assert!((a - n).abs() < 1e-6, "{kind}: {analytic:?} vs {numeric:?}");
+            }
+        }
+        // Gaussian: the raw sample μ + sε, with ε = 0.8, scored at fixed raw sample.
+        let class = PolicyClass::new(PolicyKind::Gaussian, 2, continuous(1), true).unwrap();
+        let theta = vec![0.4, -0.2, 0.1, -0.3];
+        let mut z = vec![0.0];
+        class.outputs(&theta, &x, &mut z);
+        let epsilon = 0.8;
+        let raw = z[0] + theta[3].exp() * epsilon;
+        let step = StepView {
+            observation: &x,
+            outputs: &z,
+            policy_noise: &[epsilon],
+            action: &[raw],
+        };
+        let mut analytic = vec![0.0; 4];
+        class.add_log_prob_gradient(&theta, &step, &mut analytic);
+        let numeric = numeric_score(&class, &theta, &x, &[raw]);
+        for (a, n) in analytic.iter().zip(&numeric) {
+            assert!(
+                (a - n).abs() < 1e-6,
+                "gaussian: {analytic:?} vs {numeric:?}"
+            );
+        }
     }
 
     #[test]

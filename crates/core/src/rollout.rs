@@ -44,6 +44,20 @@ pub struct Horizon {
     pub discount: f64,
 }
 
+/// What a rollout shows of one step, before the simulator moves: what the policy
+/// saw, its affine outputs, its own draws, and the action it chose.
+#[derive(Clone, Copy, Debug)]
+pub struct StepView<'a> {
+    /// The observation.
+    pub observation: &'a [f64],
+    /// The policy's outputs `z = W·x + b`.
+    pub outputs: &'a [f64],
+    /// The policy's draws for this step.
+    pub policy_noise: &'a [f64],
+    /// The action taken.
+    pub action: &'a [f64],
+}
+
 /// Runs one episode: reset from the scenario's reset draws, then observe → act →
 /// step until termination or the horizon. Rewards are added in step order with
 /// weights `γ^t` computed by repeated multiplication (exactly 1 when γ = 1).
@@ -55,6 +69,21 @@ pub fn rollout<S: Simulator + ?Sized>(
     noise: &mut ScenarioNoise,
     horizon: Horizon,
     workspace: &mut Workspace,
+) -> Episode {
+    rollout_observed(sim, policy, theta, noise, horizon, workspace, &mut |_| {})
+}
+
+/// [`rollout`], showing every step to `on_step` (statistics of the states visited,
+/// score functions); with a no-op closure it compiles to the same loop.
+#[inline]
+pub fn rollout_observed<S: Simulator + ?Sized, F: FnMut(&StepView<'_>)>(
+    sim: &S,
+    policy: &PolicyClass,
+    theta: &[f64],
+    noise: &mut ScenarioNoise,
+    horizon: Horizon,
+    workspace: &mut Workspace,
+    on_step: &mut F,
 ) -> Episode {
     let Workspace {
         state,
@@ -69,13 +98,14 @@ pub fn rollout<S: Simulator + ?Sized>(
     let mut steps = 0;
     while steps < horizon.steps {
         sim.observe(state, observation);
-        policy.act(
-            theta,
+        let drawn = policy_noise.step(steps);
+        policy.act(theta, observation, drawn, outputs, action);
+        on_step(&StepView {
             observation,
-            policy_noise.step(steps),
             outputs,
+            policy_noise: drawn,
             action,
-        );
+        });
         let transition = sim.step(state, action, env_noise.step(steps));
         total += weight * transition.reward;
         weight *= horizon.discount;

@@ -5,7 +5,7 @@ use std::ops::Range;
 use std::sync::Arc;
 
 use crate::policy::PolicyClass;
-use crate::rollout::{Horizon, Workspace, rollout};
+use crate::rollout::{Episode, Horizon, StepView, Workspace, rollout, rollout_observed};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
 use crate::simulator::Simulator;
 
@@ -31,6 +31,18 @@ pub trait Environment: Send + Sync {
         out: &mut [f64],
         after_scenario: &mut dyn FnMut(),
     ) -> u64;
+
+    /// Runs θ on each scenario of `range`, showing every step to `on_step` (with the
+    /// scenario index) and every finished episode to `on_episode`.
+    fn episodes(
+        &self,
+        task: &Task,
+        scenarios: &ScenarioSet,
+        theta: &[f64],
+        range: Range<usize>,
+        on_step: &mut dyn FnMut(usize, &StepView<'_>),
+        on_episode: &mut dyn FnMut(usize, Episode),
+    );
 }
 
 impl<S: Simulator + 'static> Environment for S {
@@ -58,6 +70,31 @@ impl<S: Simulator + 'static> Environment for S {
             out,
             after_scenario,
         )
+    }
+
+    fn episodes(
+        &self,
+        task: &Task,
+        scenarios: &ScenarioSet,
+        theta: &[f64],
+        range: Range<usize>,
+        on_step: &mut dyn FnMut(usize, &StepView<'_>),
+        on_episode: &mut dyn FnMut(usize, Episode),
+    ) {
+        let mut workspace = Workspace::new(self, &task.policy);
+        for j in range {
+            let mut noise = task.noise(self, scenarios, j);
+            let episode = rollout_observed(
+                self,
+                &task.policy,
+                theta,
+                &mut noise,
+                task.horizon,
+                &mut workspace,
+                &mut |view| on_step(j, view),
+            );
+            on_episode(j, episode);
+        }
     }
 }
 
@@ -138,6 +175,11 @@ impl Task {
         })
     }
 
+    /// The same environment and horizon with another policy class.
+    pub fn with_policy(&self, policy: PolicyClass) -> Result<Task, TaskError> {
+        Task::new(self.env.clone(), policy, self.horizon)
+    }
+
     /// The simulator.
     pub fn simulator(&self) -> &dyn Simulator {
         self.env.simulator()
@@ -187,6 +229,40 @@ impl Task {
         self.payoffs_reporting(scenarios, thetas, range, cache, out, &mut || {})
     }
 
+    /// Runs θ on the scenarios `range`, one episode each, showing every step to `on_step`
+    /// (with the scenario index) and every finished episode to `on_episode`: what the
+    /// statistics of visited states and REINFORCE's score functions are made of. The
+    /// episodes are exactly those [`Task::payoffs`] would run.
+    pub fn episodes(
+        &self,
+        scenarios: &ScenarioSet,
+        theta: &[f64],
+        range: Range<usize>,
+        on_step: &mut dyn FnMut(usize, &StepView<'_>),
+        on_episode: &mut dyn FnMut(usize, Episode),
+    ) {
+        assert_eq!(theta.len(), self.dim(), "one candidate");
+        assert!(range.end <= scenarios.count, "range past the scenario set");
+        self.env
+            .episodes(self, scenarios, theta, range, on_step, on_episode);
+    }
+
+    /// The noise of scenario `index` for this task's simulator and policy.
+    fn noise<S: Simulator + ?Sized>(
+        &self,
+        sim: &S,
+        scenarios: &ScenarioSet,
+        index: usize,
+    ) -> ScenarioNoise {
+        scenarios.noise(
+            index,
+            sim.reset_draws(),
+            sim.step_draws(),
+            self.policy.step_draws(),
+            self.horizon.steps,
+        )
+    }
+
     /// [`Task::payoffs`], calling `after_scenario` each time a scenario's rollouts are
     /// done (a worker sends heartbeats from it while it computes).
     pub fn payoffs_reporting(
@@ -234,15 +310,7 @@ fn payoffs_of<S: Simulator>(
         }
         after_scenario();
     };
-    let draw = |j: usize| {
-        scenarios.noise(
-            j,
-            sim.reset_draws(),
-            sim.step_draws(),
-            policy.step_draws(),
-            task.horizon.steps,
-        )
-    };
+    let draw = |j: usize| task.noise(sim, scenarios, j);
     let bytes = len * task.noise_bytes_per_scenario();
     match cache.hold(scenarios, range.clone(), bytes) {
         Some(held) => {

@@ -89,6 +89,7 @@ pub struct FiniteDifference {
     config: FiniteDifferenceConfig,
     start: Vec<f64>,
     x: Vec<f64>,
+    #[serde(with = "crate::real::option")]
     fx: Option<f64>,
     /// The gradient at `x`, once measured.
     gradient: Option<Vec<f64>>,

@@ -1,33 +1,53 @@
 //! Ask/tell optimizers for PEGASUS's deterministic objective. They know nothing of
 //! simulators: each asks for a batch of candidate parameter vectors (so a backend can
-//! evaluate them in parallel), is told their values (larger is better), and draws
-//! any randomness from its own seeded stream.
+//! evaluate them in parallel), is told their values (larger is better), draws any
+//! randomness from its own seeded stream, and serializes its whole state so a run can
+//! be stopped and resumed.
 //!
-//! - [`Optimizer`]: the ask/tell interface.
+//! - [`Optimizer`]: the ask/tell interface; [`AnyOptimizer`]: every optimizer, as one
+//!   serializable type.
 //! - [`run`]: the one loop (ask → evaluate → tell → record → stop?), keeping the best
-//!   candidate ever evaluated.
-//! - [`FiniteDifference`]: gradient ascent by finite differences with a batched
-//!   backtracking line search.
+//!   candidate ever evaluated in a resumable [`RunState`].
+//! - [`FiniteDifference`] (`fd`), [`NelderMead`], [`CmaEs`], [`Ars`] (V1 and V2),
+//!   [`Spsa`], [`RandomSearch`]; and [`Reinforce`], the stochastic baseline's update.
 //!
 //! ```
-//! use pegasus_optim::{FiniteDifference, FiniteDifferenceConfig, run};
+//! use pegasus_optim::{FiniteDifference, FiniteDifferenceConfig, RunState, run};
 //!
 //! // Maximize −‖x − (1, 2)‖², optimum at (1, 2).
 //! let mut fd = FiniteDifference::new(vec![0.0, 0.0], FiniteDifferenceConfig::default());
 //! let mut f = |flat: &[f64]| -> Result<Vec<f64>, ()> {
 //!     Ok(flat.chunks(2).map(|x| -((x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2))).collect())
 //! };
-//! let outcome = run(&mut fd, &mut f, 500, &mut |_| {}).unwrap();
-//! assert!((outcome.best[0] - 1.0).abs() < 1e-6 && (outcome.best[1] - 2.0).abs() < 1e-6);
+//! let mut state = RunState::new();
+//! run(&mut fd, &mut state, &mut f, None, 500, &mut |_, _, _| {}).unwrap();
+//! assert!((state.best[0] - 1.0).abs() < 1e-6 && (state.best[1] - 2.0).abs() < 1e-6);
 //! ```
 
 #![deny(missing_docs)]
 
+mod ars;
+mod cmaes;
 mod fd;
+mod nelder_mead;
+mod random;
+mod random_search;
+mod real;
+mod reinforce;
 mod run;
+mod spsa;
 
+use serde::{Deserialize, Serialize};
+
+pub use ars::{Ars, ArsConfig, LinearShape};
+pub use cmaes::{CmaConstants, CmaEs, CmaEsConfig};
 pub use fd::{FiniteDifference, FiniteDifferenceConfig, Scheme};
-pub use run::{BatchObjective, Outcome, Progress, Stop, run};
+pub use nelder_mead::{NelderMead, NelderMeadConfig};
+pub use random::Random;
+pub use random_search::{RandomSearch, RandomSearchConfig};
+pub use reinforce::{Reinforce, ReinforceConfig, ReinforceUpdate};
+pub use run::{BatchObjective, InputSource, Progress, RunState, Stop, run};
+pub use spsa::{Spsa, SpsaConfig};
 
 /// An ask/tell optimizer that maximizes.
 pub trait Optimizer {
@@ -44,75 +64,103 @@ pub trait Optimizer {
     fn converged(&self) -> Option<String>;
     /// What the last `tell` did, for logs and plots.
     fn note(&self) -> String;
+    /// Parameters whose visited inputs the optimizer wants statistics of before its
+    /// next `ask` (ARS V2's normalization); `None` for most.
+    fn wants_input_statistics(&self) -> Option<Vec<f64>> {
+        None
+    }
+    /// The statistics asked for by [`Optimizer::wants_input_statistics`].
+    fn tell_input_statistics(&mut self, _statistics: &InputStatistics) {}
+    /// The point the optimizer would answer with when it has never evaluated it (SPSA's
+    /// iterate, ARS's centre, CMA-ES's mean); the run loop evaluates it last.
+    fn recommendation(&self) -> Option<Vec<f64>> {
+        None
+    }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// Sums over the inputs (observations) a policy saw: their count, sum and sum of
+/// squares per component.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InputStatistics {
+    /// How many inputs.
+    pub count: f64,
+    /// Per component, Σx.
+    pub sum: Vec<f64>,
+    /// Per component, Σx².
+    pub sum_squares: Vec<f64>,
+}
 
-    fn maximize(
-        optimizer: &mut dyn Optimizer,
-        f: impl Fn(&[f64]) -> f64,
-        dim: usize,
-        budget: usize,
-    ) -> Outcome {
-        let mut evaluate =
-            |flat: &[f64]| -> Result<Vec<f64>, ()> { Ok(flat.chunks(dim).map(&f).collect()) };
-        run(optimizer, &mut evaluate, budget, &mut |p| {
-            if std::env::var("TRACE").is_ok() {
-                eprintln!(
-                    "{} {} {:.3e} {}",
-                    p.iteration, p.evaluations, p.best_value, p.note
-                )
-            }
-        })
-        .unwrap()
-    }
+/// Every optimizer as one type, serializable with its state (tagged by its name).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "optimizer", rename_all = "kebab-case")]
+pub enum AnyOptimizer {
+    /// Finite differences.
+    Fd(FiniteDifference),
+    /// Nelder–Mead.
+    NelderMead(NelderMead),
+    /// CMA-ES.
+    Cmaes(CmaEs),
+    /// Augmented Random Search.
+    Ars(Ars),
+    /// SPSA.
+    Spsa(Spsa),
+    /// Random search.
+    RandomSearch(RandomSearch),
+}
 
-    fn rosenbrock(x: &[f64]) -> f64 {
-        -x.windows(2)
-            .map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2))
-            .sum::<f64>()
-    }
-
-    #[test]
-    fn fd_reaches_the_optimum_of_a_shifted_ellipsoid() {
-        let f = |x: &[f64]| {
-            -x.iter()
-                .enumerate()
-                .map(|(i, xi)| (i + 1) as f64 * (xi - 0.5 * i as f64).powi(2))
-                .sum::<f64>()
-        };
-        let mut fd = FiniteDifference::new(vec![0.0; 5], FiniteDifferenceConfig::default());
-        let outcome = maximize(&mut fd, f, 5, 5_000);
-        for (i, xi) in outcome.best.iter().enumerate() {
-            assert!((xi - 0.5 * i as f64).abs() < 1e-5, "x[{i}] = {xi}");
+impl AnyOptimizer {
+    fn inner(&self) -> &dyn Optimizer {
+        match self {
+            AnyOptimizer::Fd(o) => o,
+            AnyOptimizer::NelderMead(o) => o,
+            AnyOptimizer::Cmaes(o) => o,
+            AnyOptimizer::Ars(o) => o,
+            AnyOptimizer::Spsa(o) => o,
+            AnyOptimizer::RandomSearch(o) => o,
         }
     }
 
-    #[test]
-    fn fd_reaches_the_optimum_of_rosenbrock_in_2d() {
-        let mut fd = FiniteDifference::new(vec![-1.2, 1.0], FiniteDifferenceConfig::default());
-        let outcome = maximize(&mut fd, rosenbrock, 2, 20_000);
-        assert!(outcome.best_value > -1e-6, "V = {}", outcome.best_value);
-        assert!((outcome.best[0] - 1.0).abs() < 1e-3 && (outcome.best[1] - 1.0).abs() < 1e-3);
-    }
-
-    #[test]
-    fn the_budget_is_never_exceeded_and_the_best_is_kept() {
-        let mut fd = FiniteDifference::new(vec![3.0], FiniteDifferenceConfig::default());
-        let outcome = maximize(&mut fd, |x| -x[0] * x[0], 1, 10);
-        // First batch: θ and θ ± h (3); line search: 8 trials. 3 + 8 > 10, so one batch.
-        assert_eq!((outcome.evaluations, outcome.iterations), (3, 1));
-        assert_eq!(outcome.stop, Stop::Budget);
-        assert_eq!(outcome.best, vec![3.0 - 0.03]);
-    }
-
-    #[test]
-    fn fd_stops_on_a_flat_objective() {
-        let mut fd = FiniteDifference::new(vec![1.0, 1.0], FiniteDifferenceConfig::default());
-        let outcome = maximize(&mut fd, |_| 500.0, 2, 1000);
-        assert_eq!(outcome.evaluations, 5);
-        assert!(matches!(outcome.stop, Stop::Converged(ref r) if r.contains("gradient is zero")));
+    fn inner_mut(&mut self) -> &mut dyn Optimizer {
+        match self {
+            AnyOptimizer::Fd(o) => o,
+            AnyOptimizer::NelderMead(o) => o,
+            AnyOptimizer::Cmaes(o) => o,
+            AnyOptimizer::Ars(o) => o,
+            AnyOptimizer::Spsa(o) => o,
+            AnyOptimizer::RandomSearch(o) => o,
+        }
     }
 }
+
+impl Optimizer for AnyOptimizer {
+    fn name(&self) -> &'static str {
+        self.inner().name()
+    }
+    fn start(&self) -> &[f64] {
+        self.inner().start()
+    }
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        self.inner_mut().ask()
+    }
+    fn tell(&mut self, values: &[f64]) {
+        self.inner_mut().tell(values)
+    }
+    fn converged(&self) -> Option<String> {
+        self.inner().converged()
+    }
+    fn note(&self) -> String {
+        self.inner().note()
+    }
+    fn wants_input_statistics(&self) -> Option<Vec<f64>> {
+        self.inner().wants_input_statistics()
+    }
+    fn tell_input_statistics(&mut self, statistics: &InputStatistics) {
+        self.inner_mut().tell_input_statistics(statistics)
+    }
+    fn recommendation(&self) -> Option<Vec<f64>> {
+        self.inner().recommendation()
+    }
+}
+
+#[cfg(test)]
+mod analytic;

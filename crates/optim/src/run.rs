@@ -1,6 +1,8 @@
-//! The one run loop: ask → evaluate → tell → record → stop?
+//! The one run loop: statistics? → ask → evaluate → tell → record → stop?
 
-use crate::Optimizer;
+use serde::{Deserialize, Serialize};
+
+use crate::{InputStatistics, Optimizer};
 
 /// What the loop reports after every batch.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,7 +20,7 @@ pub struct Progress {
 }
 
 /// Why a run ended.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Stop {
     /// The next batch would have exceeded the evaluation budget.
     Budget,
@@ -35,73 +37,111 @@ impl std::fmt::Display for Stop {
     }
 }
 
-/// The result of a run: the best candidate evaluated, not merely the last one.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Outcome {
-    /// The best parameters evaluated.
+/// Where a run stands: the best candidate evaluated (not merely the last one) and
+/// the evaluations spent. Serializable, with the optimizer, to resume a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunState {
+    /// The best parameters evaluated, empty before the first batch.
     pub best: Vec<f64>,
-    /// Their value.
+    /// Their value (−∞ before the first batch).
+    #[serde(with = "crate::real")]
     pub best_value: f64,
     /// Objective evaluations used.
     pub evaluations: usize,
     /// Batches evaluated.
     pub iterations: usize,
-    /// Why the run ended.
-    pub stop: Stop,
+}
+
+impl RunState {
+    /// A run not yet started.
+    pub fn new() -> RunState {
+        RunState {
+            best_value: f64::NEG_INFINITY,
+            ..RunState::default()
+        }
+    }
 }
 
 /// The objective as the loop sees it: flat `K × dim` candidates in, K values out.
 pub type BatchObjective<'a, E> = dyn FnMut(&[f64]) -> Result<Vec<f64>, E> + 'a;
 
-/// Runs `optimizer` on `evaluate` (flat `K × dim` candidates in, K values out;
-/// larger is better) for at most `budget` evaluations, calling `observe` after every
-/// batch. A batch that would exceed the budget is not evaluated. Ties keep the
-/// earlier candidate, so the outcome is a function of the values alone.
-pub fn run<E>(
-    optimizer: &mut dyn Optimizer,
+/// The statistics of the inputs a policy visits, for optimizers that ask for them.
+pub type InputSource<'a, E> = dyn FnMut(&[f64]) -> Result<InputStatistics, E> + 'a;
+
+/// Runs `optimizer` on `evaluate` (larger is better) from `state` until the budget of
+/// evaluations or convergence, calling `observe` after every batch with the state and
+/// the optimizer (to log, plot or checkpoint). A batch that would exceed the budget is
+/// not evaluated; one evaluation is kept for the optimizer's
+/// [recommendation](Optimizer::recommendation), scored last. Ties keep the earlier
+/// candidate, so the outcome is a function of the values alone, and resuming from a
+/// saved (state, optimizer) continues the same run.
+pub fn run<O: Optimizer + ?Sized, E>(
+    optimizer: &mut O,
+    state: &mut RunState,
     evaluate: &mut BatchObjective<'_, E>,
+    inputs: Option<&mut InputSource<'_, E>>,
     budget: usize,
-    observe: &mut dyn FnMut(&Progress),
-) -> Result<Outcome, E> {
-    let mut best: Option<(Vec<f64>, f64)> = None;
-    let mut evaluations = 0;
-    let mut iterations = 0;
+    observe: &mut dyn FnMut(&Progress, &RunState, &O),
+) -> Result<Stop, E> {
+    let mut inputs = inputs;
+    let reserve = usize::from(optimizer.recommendation().is_some());
     let stop = loop {
         if let Some(reason) = optimizer.converged() {
             break Stop::Converged(reason);
         }
+        if let (Some(theta), Some(source)) =
+            (optimizer.wants_input_statistics(), inputs.as_deref_mut())
+        {
+            let statistics = source(&theta)?;
+            optimizer.tell_input_statistics(&statistics);
+        }
         let batch = optimizer.ask();
-        if batch.is_empty() || evaluations + batch.len() > budget {
+        if batch.is_empty() || state.evaluations + batch.len() + reserve > budget {
             break Stop::Budget;
         }
-        let flat: Vec<f64> = batch.iter().flatten().copied().collect();
-        let values = evaluate(&flat)?;
-        assert_eq!(values.len(), batch.len(), "one value per candidate");
-        evaluations += batch.len();
-        iterations += 1;
-
-        let mut batch_best = f64::NEG_INFINITY;
-        for (theta, &value) in batch.iter().zip(&values) {
-            batch_best = batch_best.max(value);
-            if best.as_ref().is_none_or(|(_, v)| value > *v) {
-                best = Some((theta.clone(), value));
-            }
-        }
+        let values = evaluate_batch(&batch, state, evaluate)?;
         optimizer.tell(&values);
-        observe(&Progress {
-            iteration: iterations,
-            evaluations,
-            batch_best,
-            best_value: best.as_ref().map_or(f64::NEG_INFINITY, |(_, v)| *v),
+        let progress = Progress {
+            iteration: state.iterations,
+            evaluations: state.evaluations,
+            batch_best: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            best_value: state.best_value,
             note: optimizer.note(),
-        });
+        };
+        observe(&progress, state, optimizer);
     };
-    let (best, best_value) = best.unwrap_or_else(|| (optimizer.start().to_vec(), f64::NAN));
-    Ok(Outcome {
-        best,
-        best_value,
-        evaluations,
-        iterations,
-        stop,
-    })
+    if let Some(theta) = optimizer.recommendation()
+        && state.evaluations < budget
+    {
+        let values = evaluate_batch(&[theta], state, evaluate)?;
+        let progress = Progress {
+            iteration: state.iterations,
+            evaluations: state.evaluations,
+            batch_best: values[0],
+            best_value: state.best_value,
+            note: "evaluated the recommendation".into(),
+        };
+        observe(&progress, state, optimizer);
+    }
+    Ok(stop)
+}
+
+/// Evaluates one batch, counts it, and keeps its best candidate if it beats the best.
+fn evaluate_batch<E>(
+    batch: &[Vec<f64>],
+    state: &mut RunState,
+    evaluate: &mut BatchObjective<'_, E>,
+) -> Result<Vec<f64>, E> {
+    let flat: Vec<f64> = batch.iter().flatten().copied().collect();
+    let values = evaluate(&flat)?;
+    assert_eq!(values.len(), batch.len(), "one value per candidate");
+    state.evaluations += batch.len();
+    state.iterations += 1;
+    for (theta, &value) in batch.iter().zip(&values) {
+        if value > state.best_value || state.best.is_empty() {
+            state.best = theta.clone();
+            state.best_value = value;
+        }
+    }
+    Ok(values)
 }

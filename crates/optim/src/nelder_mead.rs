@@ -1,0 +1,310 @@
+//! Nelder–Mead simplex search, batched for a parallel evaluator, with restarts.
+//!
+//! Nelder & Mead, "A simplex method for function minimization", Computer Journal
+//! 1965; the adaptive coefficients are Gao & Han's ("Implementing the Nelder–Mead
+//! simplex algorithm with adaptive parameters", Comput. Optim. Appl. 2012).
+//!
+//! Each iteration orders the simplex (best first), takes the centroid `x̄` of all but
+//! the worst point `x_w`, and evaluates the four trial points in **one batch**:
+//! reflection `x̄ + ρ(x̄ − x_w)`, expansion `x̄ + ρχ(x̄ − x_w)`, outside contraction
+//! `x̄ + ργ(x̄ − x_w)` and inside contraction `x̄ − γ(x̄ − x_w)`. The textbook rules then
+//! pick one of them (or shrink every point towards the best by `σ`, one more batch),
+//! exactly as the sequential method would: evaluating all four costs at most two
+//! extra evaluations but never an extra round trip. With a deterministic objective
+//! the comparisons are exact.
+//!
+//! When the simplex has collapsed (diameter and value spread below their
+//! tolerances) it restarts around its best point with the initial step, up to
+//! `restarts` times; a restart that brings no improvement ends the search.
+
+use serde::{Deserialize, Serialize};
+
+use crate::Optimizer;
+
+/// Hyperparameters of [`NelderMead`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NelderMeadConfig {
+    /// Edge of the initial simplex, along each axis (default 1).
+    pub initial_step: f64,
+    /// Gao & Han's dimension-dependent coefficients instead of (1, 2, ½, ½).
+    pub adaptive: bool,
+    /// Restarts around the best point once the simplex collapses (default 3).
+    pub restarts: usize,
+    /// Collapse: simplex diameter below this, relative to the best point (10⁻¹⁰).
+    pub x_tolerance: f64,
+    /// Collapse: value spread below this, relative to the best value (10⁻¹²).
+    pub f_tolerance: f64,
+}
+
+impl Default for NelderMeadConfig {
+    fn default() -> Self {
+        NelderMeadConfig {
+            initial_step: 1.0,
+            adaptive: false,
+            restarts: 3,
+            x_tolerance: 1e-10,
+            f_tolerance: 1e-12,
+        }
+    }
+}
+
+/// Reflection ρ, expansion χ, contraction γ, shrink σ.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+struct Coefficients {
+    reflection: f64,
+    expansion: f64,
+    contraction: f64,
+    shrink: f64,
+}
+
+impl Coefficients {
+    fn new(n: usize, adaptive: bool) -> Coefficients {
+        if adaptive {
+            let n = n as f64;
+            Coefficients {
+                reflection: 1.0,
+                expansion: 1.0 + 2.0 / n,
+                contraction: 0.75 - 1.0 / (2.0 * n),
+                shrink: 1.0 - 1.0 / n,
+            }
+        } else {
+            Coefficients {
+                reflection: 1.0,
+                expansion: 2.0,
+                contraction: 0.5,
+                shrink: 0.5,
+            }
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+enum Phase {
+    /// The points of a new simplex (all of them, or all but the known best).
+    Simplex { keep_best: bool },
+    /// Reflection, expansion, outside and inside contraction.
+    Trials { points: Vec<Vec<f64>> },
+    /// Every point but the best, moved towards it.
+    Shrink { points: Vec<Vec<f64>> },
+}
+
+/// Nelder–Mead maximization; see the module documentation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NelderMead {
+    config: NelderMeadConfig,
+    coefficients: Coefficients,
+    start: Vec<f64>,
+    simplex: Vec<Vec<f64>>,
+    #[serde(with = "crate::real::vec")]
+    values: Vec<f64>,
+    phase: Phase,
+    pending: usize,
+    restarts_done: usize,
+    #[serde(with = "crate::real::option")]
+    best_before_restart: Option<f64>,
+    note: String,
+    converged: Option<String>,
+}
+
+impl NelderMead {
+    /// A search from `start`.
+    pub fn new(start: Vec<f64>, config: NelderMeadConfig) -> NelderMead {
+        let coefficients = Coefficients::new(start.len().max(1), config.adaptive);
+        let simplex = Self::simplex_around(&start, config.initial_step);
+        NelderMead {
+            config,
+            coefficients,
+            start,
+            simplex,
+            values: Vec::new(),
+            phase: Phase::Simplex { keep_best: false },
+            pending: 0,
+            restarts_done: 0,
+            best_before_restart: None,
+            note: String::new(),
+            converged: None,
+        }
+    }
+
+    fn simplex_around(x: &[f64], step: f64) -> Vec<Vec<f64>> {
+        let mut simplex = vec![x.to_vec()];
+        for i in 0..x.len() {
+            let mut vertex = x.to_vec();
+            vertex[i] += step;
+            simplex.push(vertex);
+        }
+        simplex
+    }
+
+    /// Orders the simplex best first (ties keep their order).
+    fn sort(&mut self) {
+        let mut order: Vec<usize> = (0..self.values.len()).collect();
+        order.sort_by(|&a, &b| self.values[b].total_cmp(&self.values[a]));
+        self.simplex = order.iter().map(|&i| self.simplex[i].clone()).collect();
+        self.values = order.iter().map(|&i| self.values[i]).collect();
+    }
+
+    fn collapsed(&self) -> bool {
+        let best = &self.simplex[0];
+        let scale = best.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        let diameter = self.simplex[1..]
+            .iter()
+            .flat_map(|v| v.iter().zip(best).map(|(a, b)| (a - b).abs()))
+            .fold(0.0, f64::max);
+        let spread = self.values[0] - self.values[self.values.len() - 1];
+        diameter <= self.config.x_tolerance * scale
+            && spread <= self.config.f_tolerance * self.values[0].abs().max(1.0)
+    }
+
+    fn trial_points(&self) -> Vec<Vec<f64>> {
+        let n = self.simplex.len() - 1;
+        let worst = &self.simplex[n];
+        let centroid: Vec<f64> = (0..worst.len())
+            .map(|j| self.simplex[..n].iter().map(|v| v[j]).sum::<f64>() / n as f64)
+            .collect();
+        let Coefficients {
+            reflection: rho,
+            expansion: chi,
+            contraction: gamma,
+            ..
+        } = self.coefficients;
+        let along = |t: f64| -> Vec<f64> {
+            centroid
+                .iter()
+                .zip(worst)
+                .map(|(c, w)| c + t * (c - w))
+                .collect()
+        };
+        vec![
+            along(rho),
+            along(rho * chi),
+            along(rho * gamma),
+            along(-gamma),
+        ]
+    }
+
+    /// After a full simplex is known: restart, stop, or go on with trial points.
+    fn next_iteration(&mut self) {
+        self.sort();
+        if self.simplex.len() == 1 {
+            self.converged = Some("converged: nothing to optimize (no parameters)".into());
+            return;
+        }
+        if self.collapsed() {
+            let best = self.values[0];
+            let improved = self.best_before_restart.is_none_or(|b| best > b);
+            if self.restarts_done >= self.config.restarts || !improved {
+                self.converged = Some(format!(
+                    "converged: the simplex collapsed at V̂ = {best} after {} restarts",
+                    self.restarts_done
+                ));
+                return;
+            }
+            self.restarts_done += 1;
+            self.best_before_restart = Some(best);
+            let keep = self.simplex[0].clone();
+            self.simplex = Self::simplex_around(&keep, self.config.initial_step);
+            self.values = vec![best];
+            self.phase = Phase::Simplex { keep_best: true };
+            self.note = format!("restart {} around V̂ = {best}", self.restarts_done);
+            return;
+        }
+        self.phase = Phase::Trials {
+            points: self.trial_points(),
+        };
+    }
+
+    fn tell_trials(&mut self, points: Vec<Vec<f64>>, v: &[f64]) {
+        let n = self.simplex.len() - 1;
+        let (best, second_worst, worst) = (self.values[0], self.values[n - 1], self.values[n]);
+        let [reflected, expanded, outside, inside] = [v[0], v[1], v[2], v[3]];
+        let accept = if reflected > best {
+            Some(if expanded > reflected {
+                (1, "expand")
+            } else {
+                (0, "reflect")
+            })
+        } else if reflected > second_worst {
+            Some((0, "reflect"))
+        } else if reflected > worst {
+            (outside >= reflected).then_some((2, "contract outside"))
+        } else {
+            (inside > worst).then_some((3, "contract inside"))
+        };
+        match accept {
+            Some((i, action)) => {
+                self.simplex[n] = points[i].clone();
+                self.values[n] = v[i];
+                self.note = format!("{action} to V̂ = {}", v[i]);
+                self.next_iteration();
+            }
+            None => {
+                let sigma = self.coefficients.shrink;
+                let best = self.simplex[0].clone();
+                let points = self.simplex[1..]
+                    .iter()
+                    .map(|x| {
+                        x.iter()
+                            .zip(&best)
+                            .map(|(xi, bi)| bi + sigma * (xi - bi))
+                            .collect()
+                    })
+                    .collect();
+                self.note = "shrink".into();
+                self.phase = Phase::Shrink { points };
+            }
+        }
+    }
+}
+
+impl Optimizer for NelderMead {
+    fn name(&self) -> &'static str {
+        "nelder-mead"
+    }
+
+    fn start(&self) -> &[f64] {
+        &self.start
+    }
+
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        let batch = match &self.phase {
+            Phase::Simplex { keep_best } => {
+                let skip = usize::from(*keep_best);
+                self.simplex[skip..].to_vec()
+            }
+            Phase::Trials { points } | Phase::Shrink { points } => points.clone(),
+        };
+        self.pending = batch.len();
+        batch
+    }
+
+    fn tell(&mut self, values: &[f64]) {
+        assert_eq!(values.len(), self.pending, "tell follows ask");
+        let phase = std::mem::replace(&mut self.phase, Phase::Simplex { keep_best: false });
+        match phase {
+            Phase::Simplex { keep_best } => {
+                if !keep_best {
+                    self.values.clear();
+                }
+                self.values.extend_from_slice(values);
+                self.next_iteration();
+            }
+            Phase::Trials { points } => self.tell_trials(points, values),
+            Phase::Shrink { points } => {
+                for (i, (x, &v)) in points.into_iter().zip(values).enumerate() {
+                    self.simplex[i + 1] = x;
+                    self.values[i + 1] = v;
+                }
+                self.next_iteration();
+            }
+        }
+    }
+
+    fn converged(&self) -> Option<String> {
+        self.converged.clone()
+    }
+
+    fn note(&self) -> String {
+        self.note.clone()
+    }
+}

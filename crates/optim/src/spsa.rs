@@ -1,0 +1,145 @@
+//! Simultaneous perturbation stochastic approximation (Spall, "Multivariate stochastic
+//! approximation using a simultaneous perturbation gradient approximation", IEEE TAC
+//! 1992): two evaluations a step, whatever the dimension.
+//!
+//! Each step draws a Rademacher `Δ`, evaluates `θ ± c_k Δ` in one batch and moves
+//! `θ += a_k ĝ` with `ĝᵢ = (y⁺ − y⁻)/(2c_kΔᵢ)`, `a_k = a/(A + k + 1)^α`,
+//! `c_k = c/(k + 1)^γ`, α = 0.602, γ = 0.101 (Spall's practical values). The gain `a`
+//! is set from the first gradient so that the first step moves the largest
+//! coordinate by `initial_step`, Spall's recommended calibration.
+
+use serde::{Deserialize, Serialize};
+
+use crate::Optimizer;
+use crate::random::Random;
+
+/// Hyperparameters of [`Spsa`], named as Spall's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SpsaConfig {
+    /// Perturbation size c (default 0.1).
+    pub perturbation: f64,
+    /// How far the first step moves the largest coordinate (sets a; default 0.1).
+    pub initial_step: f64,
+    /// Stability constant A (default 10; about a tenth of the iterations is usual).
+    pub stability: f64,
+    /// Gain decay α (default 0.602).
+    pub alpha: f64,
+    /// Perturbation decay γ (default 0.101).
+    pub gamma: f64,
+    /// Seed of the perturbations' stream.
+    pub seed: u64,
+}
+
+impl Default for SpsaConfig {
+    fn default() -> Self {
+        SpsaConfig {
+            perturbation: 0.1,
+            initial_step: 0.1,
+            stability: 10.0,
+            alpha: 0.602,
+            gamma: 0.101,
+            seed: 0,
+        }
+    }
+}
+
+/// SPSA ascent; see the module documentation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Spsa {
+    config: SpsaConfig,
+    start: Vec<f64>,
+    theta: Vec<f64>,
+    k: usize,
+    gain: Option<f64>,
+    random: Random,
+    delta: Vec<f64>,
+    note: String,
+}
+
+impl Spsa {
+    /// Ascent from `start`.
+    pub fn new(start: Vec<f64>, config: SpsaConfig) -> Spsa {
+        Spsa {
+            theta: start.clone(),
+            start,
+            k: 0,
+            gain: None,
+            random: Random::new(config.seed),
+            delta: Vec::new(),
+            note: String::new(),
+            config,
+        }
+    }
+
+    fn c_k(&self) -> f64 {
+        self.config.perturbation / ((self.k + 1) as f64).powf(self.config.gamma)
+    }
+}
+
+impl Optimizer for Spsa {
+    fn name(&self) -> &'static str {
+        "spsa"
+    }
+
+    fn start(&self) -> &[f64] {
+        &self.start
+    }
+
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        self.delta = (0..self.theta.len()).map(|_| self.random.sign()).collect();
+        let c = self.c_k();
+        [1.0, -1.0]
+            .iter()
+            .map(|sign| {
+                self.theta
+                    .iter()
+                    .zip(&self.delta)
+                    .map(|(t, d)| t + sign * c * d)
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn tell(&mut self, values: &[f64]) {
+        assert_eq!(values.len(), 2, "tell follows ask");
+        let (plus, minus) = (values[0], values[1]);
+        let c = self.c_k();
+        self.k += 1;
+        if !(plus.is_finite() && minus.is_finite()) {
+            self.note = "a perturbed point failed; no step".into();
+            return;
+        }
+        let gradient: Vec<f64> = self
+            .delta
+            .iter()
+            .map(|d| (plus - minus) / (2.0 * c * d))
+            .collect();
+        let largest = gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+        let config = &self.config;
+        if self.gain.is_none() && largest > 0.0 {
+            self.gain =
+                Some(config.initial_step * (config.stability + 1.0).powf(config.alpha) / largest);
+        }
+        let Some(a) = self.gain else {
+            self.note = "flat so far; no step".into();
+            return;
+        };
+        let a_k = a / (config.stability + self.k as f64).powf(config.alpha);
+        for (t, g) in self.theta.iter_mut().zip(&gradient) {
+            *t += a_k * g;
+        }
+        self.note = format!("y± = {plus}, {minus}; a_k = {a_k:.3e}, c_k = {c:.3e}");
+    }
+
+    fn converged(&self) -> Option<String> {
+        None
+    }
+
+    fn recommendation(&self) -> Option<Vec<f64>> {
+        Some(self.theta.clone())
+    }
+
+    fn note(&self) -> String {
+        self.note.clone()
+    }
+}
