@@ -145,6 +145,10 @@ pub struct EvalArgs {
     /// Include every scenario's payoff in the JSON output.
     #[arg(long)]
     pub payoffs: bool,
+    /// Include every scenario's episode in the JSON output: its steps, whether the
+    /// simulator ended it (a crash, a fall, a goal) and its last reward.
+    #[arg(long)]
+    pub episodes: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

@@ -15,6 +15,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let (class, theta) = setup::policy_from_file(&args.policy, env.as_ref())?;
     let task = setup::task(objective_args, env, class)?;
     let horizon = task.horizon();
+    let episode_task = task.clone();
     let mut evaluator = setup::evaluator(objective_args, task)?;
     let backend = evaluator.backend();
     let scenarios = ScenarioSet {
@@ -51,6 +52,26 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         });
         if args.payoffs {
             report["payoffs"] = json!(evaluation.payoffs(0));
+        }
+        if args.episodes {
+            let mut episodes = Vec::with_capacity(scenarios.count);
+            episode_task.episodes(
+                &scenarios,
+                &theta,
+                0..scenarios.count,
+                &mut |_, _| {},
+                &mut |j, e| {
+                    debug_assert_eq!(e.payoff.to_bits(), evaluation.payoffs(0)[j].to_bits());
+                    episodes.push(json!({
+                        "steps": e.steps,
+                        "terminated": e.terminated,
+                        "final_reward": e.final_reward,
+                    }));
+                },
+            );
+            report["terminated_episodes"] =
+                json!(episodes.iter().filter(|e| e["terminated"] == true).count());
+            report["episodes"] = json!(episodes);
         }
         println!("{report}");
     } else {

@@ -140,16 +140,10 @@ pub fn farm(
     if let Some(config) = env_config {
         args.extend(["--env-config-json".into(), config.to_string().into()]);
     }
-    let kind = match policy.kind() {
-        PolicyKind::Linear => "linear",
-        PolicyKind::Logistic => "logistic",
-        PolicyKind::Softmax => "softmax",
-        PolicyKind::Gaussian => "gaussian",
-    };
     args.extend(
         [
             "--policy-kind".to_string(),
-            kind.to_string(),
+            policy.kind().name().to_string(),
             "--bias".to_string(),
             policy.has_bias().to_string(),
             "--horizon".to_string(),

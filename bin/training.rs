@@ -19,17 +19,11 @@ use serde_json::json;
 
 use crate::args::{OptimizerName, SearchArgs};
 
-/// The name of an optimizer on the command line.
-pub fn name(optimizer: OptimizerName) -> &'static str {
-    match optimizer {
-        OptimizerName::Fd => "fd",
-        OptimizerName::NelderMead => "nelder-mead",
-        OptimizerName::Cmaes => "cmaes",
-        OptimizerName::Ars => "ars",
-        OptimizerName::Spsa => "spsa",
-        OptimizerName::RandomSearch => "random-search",
-        OptimizerName::Reinforce => "reinforce",
-    }
+/// The name of an optimizer on the command line (clap's value name).
+pub fn name(optimizer: OptimizerName) -> String {
+    clap::ValueEnum::to_possible_value(&optimizer)
+        .map(|value| value.get_name().to_string())
+        .unwrap_or_default()
 }
 
 fn positive(flag: &str, value: f64) -> Result<f64> {

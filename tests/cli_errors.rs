@@ -211,7 +211,7 @@ fn every_environment_refuses_states_and_actions_of_the_wrong_length() {
             "[0,0,0, 0,0,0, 0,0,0, 0,0,0,1, 0,0,0,0,0,0, 0,0, 0]",
             "[0, 0, 0, 0.2]",
         ),
-        ("bicycle", "[0, 0, 0, 0, 0, 0, 0]", "[0, 0]"),
+        ("bicycle", "[0, 0, 0, 0, 0, 0, 0, 0]", "[0, 0]"),
     ];
     for (env, state, action) in cases {
         let good = format!(r#"{{"state": {state}, "action": {action}}}"#);

@@ -8,4 +8,5 @@ mod farm;
 mod gymnasium_fixtures;
 mod lqg;
 mod optimizers;
+mod trained;
 mod training;

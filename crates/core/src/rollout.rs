@@ -11,6 +11,10 @@ pub struct Episode {
     pub payoff: f64,
     /// Steps simulated before termination or the horizon.
     pub steps: usize,
+    /// Whether the simulator ended the episode (rather than the horizon).
+    pub terminated: bool,
+    /// The reward of the last step (a crash penalty, a goal bonus, ...).
+    pub final_reward: f64,
 }
 
 /// Scratch buffers for rollouts, reused across episodes so the hot loop never
@@ -96,6 +100,8 @@ pub fn rollout_observed<S: Simulator + ?Sized, F: FnMut(&StepView<'_>)>(
     let mut total = 0.0;
     let mut weight = 1.0;
     let mut steps = 0;
+    let mut terminated = false;
+    let mut final_reward = f64::NAN;
     while steps < horizon.steps {
         sim.observe(state, observation);
         let drawn = policy_noise.step(steps);
@@ -108,9 +114,11 @@ pub fn rollout_observed<S: Simulator + ?Sized, F: FnMut(&StepView<'_>)>(
         });
         let transition = sim.step(state, action, env_noise.step(steps));
         total += weight * transition.reward;
+        final_reward = transition.reward;
         weight *= horizon.discount;
         steps += 1;
         if transition.terminated {
+            terminated = true;
             break;
         }
     }
@@ -118,5 +126,10 @@ pub fn rollout_observed<S: Simulator + ?Sized, F: FnMut(&StepView<'_>)>(
         Payoff::Total => total,
         Payoff::Average => total / steps as f64,
     };
-    Episode { payoff, steps }
+    Episode {
+        payoff,
+        steps,
+        terminated,
+        final_reward,
+    }
 }

@@ -13,6 +13,7 @@
 //! | 4 `x_b` | back tyre position, east                             | m     |               |
 //! | 5 `y_b` | back tyre position, north                            | m     |               |
 //! | 6 `ψ`   | heading, anticlockwise from north                    | rad   | wrapped ±π    |
+//! | 7 `t`   | steps ridden                                         |       |               |
 //!
 //! Observation (5): `ω, ω̇, θ, θ̇` and `ψ_g`, the angle from the heading to the direction
 //! of the goal (wrapped to ±π). Actions (2): the handlebar torque `T ∈ [−2, 2]` N·m and
@@ -33,8 +34,11 @@
 //! Episode: ends when `|ω| > 12°` (fallen) or the front tyre is within `goal_radius`
 //! (10 m) of the goal, `goal_distance` ahead of the start (default 100 m, reachable in
 //! the 100 s episode; Randløv & Alstrøm's 1 km takes 6 minutes to ride). Reward
-//! (their shaping): −1 on falling, +0.01 on reaching the goal, else
-//! `(4 − ψ_g²)·0.00004`. 10 000 steps (100 s).
+//! (their shaping): −1 on falling, else `(4 − ψ_g²)·0.00004`; on reaching the goal
+//! 0.01 plus the best shaping reward `4·0.00004` for each of the 10 000 − t steps not
+//! ridden. That last term is ours: in their trials the goal also ends the episode,
+//! and without it a fixed-length episode would pay more for wandering than for
+//! arriving. 10 000 steps (100 s).
 //!
 //! Noise (drawn from the scenario): reset, 2 uniforms, an initial tilt
 //! `ω₀ ~ U(±initial_tilt)` (0.01 rad) and heading `ψ₀ ~ U(±initial_heading)` (π/4);
@@ -95,6 +99,10 @@ const MAX_HANDLEBAR: f64 = 80.0 * PI / 180.0; // rad
 const FALLEN: f64 = 12.0 * PI / 180.0; // rad
 const MAX_TORQUE: f64 = 2.0; // N·m
 const MAX_DISPLACEMENT: f64 = 0.02; // m
+/// Steps in an episode (100 s).
+pub const EPISODE_STEPS: usize = 10_000;
+/// Randløv & Alstrøm's shaping: `(4 − ψ_g²)·SHAPING` per step.
+const SHAPING: f64 = 0.00004;
 
 impl Bicycle {
     /// The task with the given noise and goal.
@@ -142,7 +150,7 @@ impl Simulator for Bicycle {
     }
 
     fn state_dim(&self) -> usize {
-        7
+        8
     }
 
     fn observation_dim(&self) -> usize {
@@ -157,7 +165,7 @@ impl Simulator for Bicycle {
     }
 
     fn default_horizon(&self) -> usize {
-        10_000
+        EPISODE_STEPS
     }
 
     fn reset_draws(&self) -> Draws {
@@ -180,8 +188,8 @@ impl Simulator for Bicycle {
     }
 
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
-        let [omega, omega_dot, theta, theta_dot, x_b, y_b, psi] =
-            <[f64; 7]>::try_from(&*state).expect("state of 7");
+        let [omega, omega_dot, theta, theta_dot, x_b, y_b, psi, ridden] =
+            <[f64; 8]>::try_from(&*state).expect("state of 8");
         let torque = action[0].clamp(-MAX_TORQUE, MAX_TORQUE);
         let displacement = action[1].clamp(-MAX_DISPLACEMENT, MAX_DISPLACEMENT);
         let w = self.config.displacement_noise * (2.0 * noise[0] - 1.0);
@@ -221,7 +229,8 @@ impl Simulator for Bicycle {
         let x_b = x_b - SPEED * DT * psi.sin();
         let y_b = y_b + SPEED * DT * psi.cos();
         let psi = wrap(psi + SPEED * DT * theta.tan() / L);
-        state.copy_from_slice(&[omega, omega_dot, theta, theta_dot, x_b, y_b, psi]);
+        let ridden = ridden + 1.0;
+        state.copy_from_slice(&[omega, omega_dot, theta, theta_dot, x_b, y_b, psi, ridden]);
 
         let (xf, yf) = front_tyre(state);
         let (gx, gy) = self.goal();
@@ -230,10 +239,10 @@ impl Simulator for Bicycle {
         let reward = if fallen {
             -1.0
         } else if at_goal {
-            0.01
+            0.01 + 4.0 * SHAPING * (EPISODE_STEPS as f64 - ridden).max(0.0)
         } else {
             let psi_g = self.angle_to_goal(state);
-            (4.0 - psi_g * psi_g) * 0.00004
+            (4.0 - psi_g * psi_g) * SHAPING
         };
         Transition {
             reward,
@@ -249,7 +258,7 @@ mod tests {
     #[test]
     fn an_uncontrolled_bicycle_falls_and_a_tilt_grows() {
         let bike = Bicycle::new(BicycleConfig::default()).unwrap();
-        let mut state = [0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut state = [0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         let mut steps = 0;
         loop {
             steps += 1;
@@ -281,22 +290,24 @@ mod tests {
             ..BicycleConfig::default()
         })
         .unwrap();
-        let mut state = [0.0; 7];
-        let mut reached = false;
+        let mut state = [0.0; 8];
+        let mut reached = None;
         for _ in 0..100 {
             let t = bike.step(&mut state, &[0.0, 0.0], &[0.5]);
             if t.terminated {
-                reached = t.reward == 0.01;
+                reached = Some(t.reward);
                 break;
             }
         }
-        assert!(reached);
+        // The bonus counts the steps not ridden as ridden perfectly.
+        let expected = 0.01 + 4.0 * 0.00004 * (10_000.0 - state[7]);
+        assert_eq!(reached, Some(expected));
     }
 
     #[test]
     fn the_handlebar_stops_at_80_degrees() {
         let bike = Bicycle::new(BicycleConfig::default()).unwrap();
-        let mut state = [0.0, 0.0, 1.39, 10.0, 0.0, 0.0, 0.0];
+        let mut state = [0.0, 0.0, 1.39, 10.0, 0.0, 0.0, 0.0, 0.0];
         bike.step(&mut state, &[2.0, 0.0], &[0.5]);
         assert_eq!(state[2], MAX_HANDLEBAR);
     }
