@@ -108,16 +108,14 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
         "{env_id}: {} rollouts each; PEGASUS optimizers on {m} fixed scenarios (seed {}), reinforce on fresh ones; held out: {} scenarios",
         args.rollouts, objective_args.seed, heldout.count
     );
-    println!(
-        "{:<14} {:>9} {:>16} {:>28} {:>9}",
-        "optimizer", "rollouts", "training V̂", "held-out V̂ ± s.e.", "seconds"
-    );
+    // Spelled out: "V̂" is two chars wide to the formatter but one on screen.
+    println!("optimizer      rollouts    training V̂   held-out V̂ ± s.e.      seconds");
     for row in &rows {
         let number = |key: &str| row[key].as_f64().unwrap_or(f64::NAN);
         println!(
-            "{:<14} {:>9} {:>16.6} {:>18.6} ± {:<8.6} {:>9.2}",
+            "{:<14} {:>8}    {:>9.6}    {:>9.6} ± {:<8.6} {:>8.2}",
             row["optimizer"].as_str().unwrap_or("?"),
-            row["rollouts"],
+            row["rollouts"].as_u64().unwrap_or(0),
             number("objective"),
             number("heldout_objective"),
             number("heldout_standard_error"),

@@ -226,16 +226,6 @@ impl Farm {
         self.stats
     }
 
-    /// The run's shared-memory prefix (its files in `/dev/shm` start with it).
-    pub fn prefix(&self) -> &str {
-        self.space.prefix()
-    }
-
-    /// Process ids of the current workers, in slot order.
-    pub fn worker_pids(&self) -> Vec<u32> {
-        self.workers.iter().map(|w| w.child.id()).collect()
-    }
-
     fn spawn(&mut self) -> Result<(), FarmError> {
         let slot = self.next_slot;
         self.next_slot += 1;
@@ -302,17 +292,15 @@ impl Farm {
     fn drain(
         &mut self,
         mut deliver: impl FnMut(&ResultHeader, &[f64]) -> Result<(), FarmError>,
-    ) -> Result<bool, FarmError> {
-        let mut any = false;
+    ) -> Result<(), FarmError> {
         loop {
             let sample = match self.results.receive() {
                 Ok(Some(sample)) => sample,
-                Ok(None) => return Ok(any),
+                Ok(None) => return Ok(()),
                 // A sample of a worker whose memory is already gone: nothing to read
                 // now; the next tick tries again, and a lost range is re-run.
-                Err(_) => return Ok(any),
+                Err(_) => return Ok(()),
             };
-            any = true;
             let header = *sample.user_header();
             if header.run_id != self.run_id {
                 continue;
