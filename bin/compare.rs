@@ -15,11 +15,7 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
     let objective_args = &args.objective;
     let env = setup::environment(&objective_args.env)?;
     let env_id = env.simulator().id();
-    let bias = match (args.bias, args.no_bias) {
-        (true, _) => Some(true),
-        (_, true) => Some(false),
-        _ => None,
-    };
+    let bias = setup::bias_choice(args.bias, args.no_bias);
     let class = setup::policy_class(env.as_ref(), PolicyKindArg::Linear, bias)?;
     let task = setup::task(objective_args, env, class.clone())?;
     let training_set = setup::training_scenarios(objective_args);

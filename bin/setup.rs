@@ -75,6 +75,15 @@ pub fn policy_from_file(path: &Path, env: &dyn Environment) -> Result<(PolicyCla
     Ok((class, theta))
 }
 
+/// `--bias` / `--no-bias` as a choice, `None` leaving it to the environment.
+pub fn bias_choice(bias: bool, no_bias: bool) -> Option<bool> {
+    match (bias, no_bias) {
+        (true, _) => Some(true),
+        (_, true) => Some(false),
+        _ => None,
+    }
+}
+
 /// The policy class of `--policy-kind` and the bias flags for `env`.
 pub fn policy_class(
     env: &dyn Environment,

@@ -16,11 +16,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     let objective_args = &args.objective;
     let env = setup::environment(&objective_args.env)?;
     let env_id = env.simulator().id();
-    let bias = match (args.bias, args.no_bias) {
-        (true, _) => Some(true),
-        (_, true) => Some(false),
-        _ => None,
-    };
+    let bias = setup::bias_choice(args.bias, args.no_bias);
     let (class, start) = match &args.init {
         Some(path) => setup::policy_from_file(path, env.as_ref())?,
         None => {

@@ -1,18 +1,6 @@
 //! Bad input exits non-zero with one line on stderr that names what was wrong.
 
-use crate::common::{Scratch, run, run_with_input};
-
-/// Asserts a failed run whose stderr is a single line containing `needle`.
-fn assert_user_error(output: std::process::Output, needle: &str) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        !output.status.success(),
-        "expected failure, stderr: {stderr}"
-    );
-    assert!(!stderr.contains("panicked"), "a panic: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
-    assert!(stderr.contains(needle), "`{needle}` not in: {stderr}");
-}
+use crate::common::{Scratch, assert_user_error, run, run_with_input};
 
 const CARTPOLE_POLICY: &str = r#"{"kind": "linear", "input_dim": 4, "output_dim": 1,
     "weights": [[0.0, 0.5, 1.0, 4.0]], "bias": [0.0]}"#;

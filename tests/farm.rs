@@ -4,8 +4,8 @@
 use std::process::Stdio;
 
 use crate::common::{
-    Scratch, assert_no_farm_leftovers, children_of, eventually, finish, is_running, number,
-    pegasus, run_json,
+    Scratch, assert_no_farm_leftovers, assert_user_error, children_of, eventually, finish,
+    is_running, number, pegasus, run_json,
 };
 
 const PENDULUM_POLICY: &str = r#"{"kind": "linear", "input_dim": 3, "output_dim": 1,
@@ -249,10 +249,7 @@ fn a_worker_of_another_protocol_version_is_refused() {
         .env("PEGASUS_FARM_ANNOUNCE_VERSION", "999")
         .output()
         .expect("run pegasus");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(!output.status.success());
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-    assert!(stderr.contains("speaks farm protocol 999"), "{stderr}");
+    assert_user_error(output, "speaks farm protocol 999");
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! The LQG environment against its closed-form theory.
 
-use crate::common::{Scratch, number, run, run_json};
+use crate::common::{Scratch, assert_user_error, number, run, run_json};
 
 #[test]
 fn the_double_integrator_optimum_is_the_lectures() {
@@ -130,10 +130,6 @@ fn bad_matrices_are_refused_with_their_name() {
     ];
     for (i, (config, needle)) in cases.into_iter().enumerate() {
         let path = dir.write(&format!("c{i}.json"), config);
-        let output = run(&["lqg-optimum", "--env-config", &path]);
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert!(!output.status.success(), "{config} was accepted");
-        assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-        assert!(stderr.contains(needle), "`{needle}` not in {stderr}");
+        assert_user_error(run(&["lqg-optimum", "--env-config", &path]), needle);
     }
 }

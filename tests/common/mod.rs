@@ -45,6 +45,18 @@ pub fn run_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
 }
 
+/// Asserts a failed run whose stderr is a single line containing `needle`.
+pub fn assert_user_error(output: Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success(),
+        "expected failure, stderr: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "a panic: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(needle), "`{needle}` not in: {stderr}");
+}
+
 /// A number of a JSON object as f64 (exact: serde_json parses with float_roundtrip).
 pub fn number(value: &serde_json::Value, key: &str) -> f64 {
     value[key]

@@ -99,32 +99,8 @@ fn optimizer(name: &str, start: Vec<f64>) -> AnyOptimizer {
     }
 }
 
-#[test]
-#[ignore = "prints the table the tolerances below come from"]
-fn survey() {
-    type Problem = (&'static str, fn(&[f64]) -> f64, usize, f64);
-    let problems: [Problem; 5] = [
-        ("sphere-10", sphere, 10, 0.0),
-        ("ellipsoid-10", ellipsoid, 10, 0.0),
-        ("rosenbrock-2", rosenbrock, 2, -1.2),
-        ("rosenbrock-10", rosenbrock, 10, -1.2),
-        ("sphere-2", sphere, 2, 0.0),
-    ];
-    for name in ["fd", "nelder-mead", "cmaes", "ars", "spsa", "random-search"] {
-        for (problem, f, dim, x0) in problems {
-            for budget in [2_000, 20_000, 100_000] {
-                let mut o = optimizer(name, vec![x0; dim]);
-                let state = maximize(&mut o, f, dim, budget);
-                println!(
-                    "{name:>14} {problem:>14} {budget:>7}: V = {:.3e} after {}",
-                    state.best_value, state.evaluations
-                );
-            }
-        }
-    }
-}
-
-/// (optimizer, function, dimension, start, budget, required value: V ≥ this).
+/// (optimizer, function, dimension, start, budget, required value: V ≥ this). The
+/// tolerances are what each reached on this machine, rounded down an order or so.
 const CASES: &[(&str, &str, usize, f64, usize, f64)] = &[
     ("fd", "sphere", 10, 0.0, 200, -1e-12),
     ("fd", "ellipsoid", 10, 0.0, 2_000, -1e-12),
