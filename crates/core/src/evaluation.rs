@@ -172,11 +172,6 @@ impl Evaluation {
         self.values.len()
     }
 
-    /// Scenarios per candidate.
-    pub fn scenarios(&self) -> usize {
-        self.scenarios
-    }
-
     /// Candidate `c`'s payoff on every scenario, in scenario order.
     pub fn payoffs(&self, c: usize) -> &[f64] {
         &self.payoffs[c * self.scenarios..(c + 1) * self.scenarios]

@@ -65,15 +65,15 @@ impl FarmOptions {
 
 /// What happened in the run so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct FarmStats {
+struct FarmStats {
     /// Batches evaluated.
-    pub batches: u64,
+    batches: u64,
     /// Workers that died or hung and were replaced.
-    pub failures: usize,
+    failures: usize,
     /// Requests sent to re-run the slices of failed workers.
-    pub recoveries: u64,
+    recoveries: u64,
     /// Where the last batch's time went.
-    pub last_timing: BatchTiming,
+    last_timing: BatchTiming,
 }
 
 #[derive(Debug)]
@@ -219,11 +219,6 @@ impl Farm {
         }
         farm.wait_until_ready()?;
         Ok(farm)
-    }
-
-    /// The run so far.
-    pub fn stats(&self) -> FarmStats {
-        self.stats
     }
 
     fn spawn(&mut self) -> Result<(), FarmError> {

@@ -11,7 +11,6 @@ use pegasus_core::{
 pub struct InProcess {
     task: Task,
     threads: usize,
-    noise_budget: usize,
     caches: Vec<NoiseCache>,
 }
 
@@ -23,16 +22,10 @@ impl InProcess {
         InProcess {
             task,
             threads,
-            noise_budget,
             caches: (0..threads)
                 .map(|_| NoiseCache::new(noise_budget / threads))
                 .collect(),
         }
-    }
-
-    /// The byte budget for scenario noise.
-    pub fn noise_budget(&self) -> usize {
-        self.noise_budget
     }
 }
 

@@ -20,7 +20,7 @@ mod run_space;
 mod services;
 mod worker;
 
-pub use coordinator::{Farm, FarmOptions, FarmStats};
+pub use coordinator::{Farm, FarmOptions};
 pub use error::FarmError;
 pub use inproc::InProcess;
 pub use worker::{WorkerOptions, serve};

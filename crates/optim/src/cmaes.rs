@@ -166,11 +166,6 @@ impl CmaEs {
         }
     }
 
-    /// The constants in use.
-    pub fn constants(&self) -> &CmaConstants {
-        &self.constants
-    }
-
     /// `B D z`.
     fn transform(&self, z: &[f64]) -> Vec<f64> {
         let n = z.len();

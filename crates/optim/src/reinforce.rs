@@ -65,11 +65,6 @@ impl Reinforce {
         &self.theta
     }
 
-    /// Episodes per update.
-    pub fn batch(&self) -> usize {
-        self.config.batch
-    }
-
     /// One step from the returns and scores of a batch of episodes.
     pub fn update(&mut self, returns: &[f64], scores: &[Vec<f64>]) -> ReinforceUpdate {
         assert_eq!(returns.len(), scores.len());
