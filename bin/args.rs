@@ -2,7 +2,10 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{Args, Parser, Subcommand};
+use pegasus_core::PolicyKind;
+use pegasus_session::{BackendKind, OptimizerName};
 
 /// PEGASUS policy search: fix the simulator's random numbers in advance, then optimize
 /// the now-deterministic averaged payoff, in process or on a farm of worker processes.
@@ -100,9 +103,10 @@ pub struct ObjectiveArgs {
         allow_negative_numbers = true
     )]
     pub discount: f64,
-    /// Where the rollouts run.
-    #[arg(long, value_enum, default_value_t = Backend::Inproc)]
-    pub backend: Backend,
+    /// Where the rollouts run: in this process on threads, or on worker processes
+    /// through iceoryx2 shared memory.
+    #[arg(long, default_value = "inproc", value_parser = backend_kind())]
+    pub backend: BackendKind,
     /// Threads (inproc) or worker processes (farm).
     #[arg(long, value_name = "W", default_value_t = 1, value_parser = positive_count, allow_negative_numbers = true)]
     pub workers: usize,
@@ -122,14 +126,6 @@ pub struct FarmArgs {
     /// farm: microseconds to busy-poll for an answer before blocking.
     #[arg(long, value_name = "US", default_value_t = 50)]
     pub spin_us: u64,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Backend {
-    /// In this process, on `--workers` threads.
-    Inproc,
-    /// On `--workers` worker processes, through iceoryx2 shared memory.
-    Farm,
 }
 
 #[derive(Debug, Args)]
@@ -154,30 +150,30 @@ pub struct EvalArgs {
     pub json: bool,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum OptimizerName {
-    /// Finite-difference gradient ascent (BFGS directions) with a batched line search.
-    Fd,
-    /// Nelder–Mead simplex search, batched, with restarts.
-    NelderMead,
-    /// CMA-ES with Hansen's default constants.
-    Cmaes,
-    /// Augmented Random Search (V1; V2 with --ars-v2).
-    Ars,
-    /// Simultaneous perturbation stochastic approximation.
-    Spsa,
-    /// Random search around the best point: the floor.
-    RandomSearch,
-    /// REINFORCE on fresh random numbers every episode (the stochastic baseline).
-    Reinforce,
+/// A value parser for one of `names`, each turned into its value by `find`: clap
+/// lists the names in help and in its errors.
+fn one_of<T: Clone + Send + Sync + 'static>(
+    names: impl IntoIterator<Item = &'static str>,
+    find: fn(&str) -> Option<T>,
+) -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(names.into_iter().collect::<Vec<_>>())
+        .map(move |name| find(&name).expect("clap admits only the listed names"))
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum PolicyKindArg {
-    Linear,
-    Logistic,
-    Softmax,
-    Gaussian,
+fn optimizer_name() -> impl TypedValueParser<Value = OptimizerName> {
+    one_of(OptimizerName::ALL.map(OptimizerName::name), |name| {
+        name.parse().ok()
+    })
+}
+
+fn policy_kind() -> impl TypedValueParser<Value = PolicyKind> {
+    one_of(PolicyKind::ALL.map(PolicyKind::name), |name| {
+        PolicyKind::ALL.into_iter().find(|k| k.name() == name)
+    })
+}
+
+fn backend_kind() -> impl TypedValueParser<Value = BackendKind> {
+    one_of(BackendKind::NAMES, |name| name.parse().ok())
 }
 
 /// Optimizer hyperparameters; each applies to the optimizer its name starts with.
@@ -235,8 +231,9 @@ pub struct SearchArgs {
 pub struct TrainArgs {
     #[command(flatten)]
     pub objective: ObjectiveArgs,
-    /// The optimizer.
-    #[arg(long, value_enum, default_value_t = OptimizerName::Fd)]
+    /// The optimizer: fd (finite differences, BFGS, line search), nelder-mead, cmaes,
+    /// ars, spsa, random-search, or reinforce (the stochastic baseline).
+    #[arg(long, default_value = "fd", value_parser = optimizer_name())]
     pub optimizer: OptimizerName,
     #[command(flatten)]
     pub search: SearchArgs,
@@ -256,8 +253,8 @@ pub struct TrainArgs {
     pub init: Option<PathBuf>,
     /// Policy class (ignored with --init, which brings its own; reinforce uses the
     /// stochastic class that fits the actions).
-    #[arg(long, value_enum, default_value_t = PolicyKindArg::Linear)]
-    pub policy_kind: PolicyKindArg,
+    #[arg(long, default_value = "linear", value_parser = policy_kind())]
+    pub policy_kind: PolicyKind,
     /// Give the policy an offset b [default: per environment].
     #[arg(long, conflicts_with = "no_bias")]
     pub bias: bool,
@@ -285,9 +282,9 @@ pub struct CompareArgs {
     /// Optimizers to run.
     #[arg(
         long,
-        value_enum,
         value_delimiter = ',',
-        default_value = "fd,nelder-mead,cmaes,ars,spsa,random-search,reinforce"
+        default_value = "fd,nelder-mead,cmaes,ars,spsa,random-search,reinforce",
+        value_parser = optimizer_name()
     )]
     pub optimizers: Vec<OptimizerName>,
     #[command(flatten)]
@@ -374,23 +371,9 @@ pub struct BenchArgs {
     pub json: bool,
 }
 
-/// What the coordinator passes a worker: the task, then the farm's own settings.
+/// The run a farm worker joins and its slot; the task comes through shared memory.
 #[derive(Debug, Args)]
 pub struct WorkerArgs {
-    #[arg(long)]
-    pub env: String,
-    #[arg(long)]
-    pub env_config_json: Option<String>,
-    #[arg(long, value_enum)]
-    pub policy_kind: PolicyKindArg,
-    #[arg(long, action = clap::ArgAction::Set)]
-    pub bias: bool,
-    #[arg(long)]
-    pub horizon: usize,
-    #[arg(long)]
-    pub discount: f64,
-    #[arg(long)]
-    pub noise_memory_bytes: usize,
     #[arg(long)]
     pub prefix: String,
     #[arg(long)]
@@ -400,11 +383,7 @@ pub struct WorkerArgs {
     #[arg(long)]
     pub slot: u32,
     #[arg(long)]
-    pub capacity: usize,
-    #[arg(long)]
     pub parent_pid: u32,
-    #[arg(long)]
-    pub spin_us: u64,
 }
 
 #[derive(Debug, Args)]

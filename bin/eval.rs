@@ -1,87 +1,63 @@
 //! `pegasus eval`: V̂ of a policy file on a scenario set.
 
-use std::time::Instant;
-
-use anyhow::{Result, anyhow};
-use pegasus_core::{ScenarioSet, Split};
+use anyhow::Result;
+use pegasus_core::{PolicyKind, ScenarioSet, Split};
 use serde_json::json;
 
 use crate::args::EvalArgs;
-use crate::setup;
+use crate::config;
 
 pub fn eval(args: &EvalArgs) -> Result<()> {
-    let objective_args = &args.objective;
-    let env = setup::environment(&objective_args.env)?;
-    let (class, theta) = setup::policy_from_file(&args.policy, env.as_ref())?;
-    let task = setup::task(objective_args, env, class)?;
-    let horizon = task.horizon();
-    let episode_task = task.clone();
-    let mut evaluator = setup::evaluator(objective_args, task)?;
-    let backend = evaluator.backend();
+    let objective = &args.objective;
+    let (spec, theta) = config::objective(objective, Some(&args.policy), PolicyKind::Linear, None)?;
     let scenarios = ScenarioSet {
         split: if args.heldout {
             Split::Heldout
         } else {
             Split::Training
         },
-        ..setup::training_scenarios(objective_args)
+        ..spec.scenarios
     };
-
-    let started = Instant::now();
-    let evaluation = evaluator.evaluate(&scenarios, &theta)?;
-    let seconds = started.elapsed().as_secs_f64();
-    let objective = evaluation
-        .values()
-        .map_err(|fault| anyhow!("{fault}: the objective is undefined"))?[0];
-    let standard_error = evaluation.standard_error(0);
-
-    if args.json {
-        let mut report = json!({
-            "objective": objective,
-            "standard_error": standard_error,
-            "scenarios": scenarios.count,
-            "seed": scenarios.seed,
-            "split": scenarios.split,
-            "env": objective_args.env.env,
-            "horizon": horizon.steps,
-            "discount": horizon.discount,
-            "backend": backend.name,
-            "workers": backend.workers,
-            "steps": evaluation.steps(),
-            "seconds": seconds,
-        });
-        if args.payoffs {
-            report["payoffs"] = json!(evaluation.payoffs(0));
-        }
-        if args.episodes {
-            let mut episodes = Vec::with_capacity(scenarios.count);
-            episode_task.episodes(
-                &scenarios,
-                &theta,
-                0..scenarios.count,
-                &mut |_, _| {},
-                &mut |j, e| {
-                    debug_assert_eq!(e.payoff.to_bits(), evaluation.payoffs(0)[j].to_bits());
-                    episodes.push(json!({
-                        "steps": e.steps,
-                        "terminated": e.terminated,
-                        "final_reward": e.final_reward,
-                    }));
-                },
-            );
-            report["terminated_episodes"] =
-                json!(episodes.iter().filter(|e| e["terminated"] == true).count());
-            report["episodes"] = json!(episodes);
-        }
-        println!("{report}");
-    } else {
-        let error = standard_error.map_or(String::new(), |e| format!(" ± {e}"));
+    let backend = config::backend(objective)?;
+    let report = pegasus_session::evaluate_policy(
+        &spec,
+        &backend,
+        &theta,
+        &scenarios,
+        args.payoffs,
+        args.episodes,
+    )?;
+    if !args.json {
+        let error = report
+            .standard_error
+            .map_or(String::new(), |e| format!(" ± {e}"));
         println!(
-            "V̂ = {objective}{error} on {scenarios} ({} backend, {} workers; {} steps in {seconds:.3} s)",
-            backend.name,
-            backend.workers,
-            evaluation.steps()
+            "V̂ = {}{error} on {scenarios} ({} backend, {} workers; {} steps in {:.3} s)",
+            report.objective, report.backend, report.workers, report.steps, report.seconds
         );
+        return Ok(());
     }
+    let mut out = json!({
+        "objective": report.objective,
+        "standard_error": report.standard_error,
+        "scenarios": scenarios.count,
+        "seed": scenarios.seed,
+        "split": scenarios.split,
+        "env": spec.env,
+        "horizon": spec.horizon,
+        "discount": spec.discount,
+        "backend": report.backend,
+        "workers": report.workers,
+        "steps": report.steps,
+        "seconds": report.seconds,
+    });
+    if let Some(payoffs) = &report.payoffs {
+        out["payoffs"] = json!(payoffs);
+    }
+    if let Some(episodes) = &report.episodes {
+        out["terminated_episodes"] = json!(episodes.iter().filter(|e| e.terminated).count());
+        out["episodes"] = json!(episodes);
+    }
+    println!("{out}");
     Ok(())
 }

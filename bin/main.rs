@@ -3,14 +3,13 @@
 mod args;
 mod bench;
 mod compare;
+mod config;
 mod envs;
 mod eval;
 mod landscape;
 mod lqg;
-mod setup;
 mod sim;
 mod train;
-mod training;
 mod worker;
 
 use std::process::ExitCode;
@@ -50,10 +49,26 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) if is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", one_line(&err));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes on one line, leaving out a cause whose text the line
+/// already holds (library errors often carry their source's text).
+fn one_line(err: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line
 }
 
 /// A reader that stopped reading (`pegasus ... | head`) is not an error.

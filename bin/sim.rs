@@ -7,7 +7,7 @@ use pegasus_core::validate_action;
 use serde::Deserialize;
 
 use crate::args::EnvArgs;
-use crate::setup;
+use crate::config;
 
 #[derive(Deserialize)]
 struct StepInput {
@@ -27,7 +27,7 @@ enum ActionInput {
 /// `{"next_state", "reward", "terminated"}` line each, with every draw neutral (all
 /// disturbances zero). Blank lines are skipped; a bad line stops with its number.
 pub fn step(args: &EnvArgs) -> Result<()> {
-    let env = setup::environment(args)?;
+    let env = config::environment(args)?.env;
     let sim = env.simulator();
     let actions = sim.action_space();
     let neutral = sim.step_draws().neutral();

@@ -165,8 +165,14 @@ fn a_training_run_killed_and_resumed_ends_with_the_uninterrupted_policy() {
     });
     assert!(under_way, "training did not get under way");
     child.kill().expect("kill the run");
-    child.wait().expect("reap the run");
-    assert!(std::path::Path::new(&format!("{struck}/checkpoint.json")).exists());
+    let status = child.wait().expect("reap the run");
+    // The kill landed mid-run: by the signal, before the end, after a checkpoint.
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(libc::SIGKILL), "{status}");
+    assert!(!std::path::Path::new(&format!("{struck}/policy.json")).exists());
+    let batches_before_the_kill = std::fs::read_to_string(&history).unwrap().lines().count();
+    assert!(batches_before_the_kill < number(&reference, "iterations") as usize);
+    assert!(std::path::Path::new(&format!("{struck}/checkpoint.bin")).exists());
 
     let mut resume = args(&struck);
     resume.push("--resume".into());
@@ -202,7 +208,8 @@ fn a_training_run_killed_and_resumed_ends_with_the_uninterrupted_policy() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success());
     assert!(
-        stderr.contains("belongs to another run") && stderr.contains("scenarios 100"),
+        stderr.contains("belongs to another run")
+            && stderr.contains("task.scenarios.count 100 (checkpoint: 200)"),
         "{stderr}"
     );
 }

@@ -3,6 +3,7 @@
 mod common;
 
 mod cli_errors;
+mod conformance;
 mod determinism;
 mod farm;
 mod gymnasium_fixtures;

@@ -1,6 +1,9 @@
 //! The evaluator interface every backend implements, and the one reduction they share.
 
+use std::ops::Range;
+
 use crate::scenario::ScenarioSet;
+use crate::statistics::ObservationStatistics;
 use crate::task::Task;
 
 /// A backend that computes V̂ for batches of candidates: in-process serial or threads,
@@ -21,6 +24,15 @@ pub trait Evaluator {
         scenarios: &ScenarioSet,
         thetas: &[f64],
     ) -> Result<Evaluation, EvalError>;
+
+    /// The statistics of the observations one candidate θ visits on `scenarios`,
+    /// computed per scenario with [`Task::observation_statistics`] wherever the
+    /// backend runs rollouts, and reduced by [`ObservationStatistics::from_table`].
+    fn observation_statistics(
+        &mut self,
+        scenarios: &ScenarioSet,
+        theta: &[f64],
+    ) -> Result<ObservationStatistics, EvalError>;
 
     /// Where the time of the last batch went, for backends that can tell.
     fn last_timing(&self) -> Option<BatchTiming> {
@@ -56,7 +68,7 @@ pub struct BackendInfo {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum EvalError {
-    /// The batch is not a whole, non-zero number of candidates.
+    /// The batch is not a whole number of candidates.
     #[error("a batch of {len} numbers is not a whole number of candidates of {dim} parameters")]
     BatchShape {
         /// Numbers in the batch.
@@ -72,15 +84,16 @@ pub enum EvalError {
     Backend(Box<dyn std::error::Error + Send + Sync>),
 }
 
-/// Checks that `thetas` is a whole, non-zero number of candidates for `task` and that
-/// `scenarios` is not empty; returns K.
+/// Checks that `thetas` is a whole number of candidates for `task` (K = 0, an empty
+/// batch, is allowed and evaluates to no values) and that `scenarios` is not empty;
+/// returns K.
 pub fn check_batch(
     task: &Task,
     scenarios: &ScenarioSet,
     thetas: &[f64],
 ) -> Result<usize, EvalError> {
     let dim = task.dim();
-    if thetas.is_empty() || !thetas.len().is_multiple_of(dim) {
+    if !thetas.len().is_multiple_of(dim) {
         return Err(EvalError::BatchShape {
             len: thetas.len(),
             dim,
@@ -90,6 +103,64 @@ pub fn check_batch(
         return Err(EvalError::NoScenarios);
     }
     Ok(thetas.len() / dim)
+}
+
+/// Checks that `theta` is exactly one candidate for `task` and `scenarios` not empty.
+pub fn check_candidate(
+    task: &Task,
+    scenarios: &ScenarioSet,
+    theta: &[f64],
+) -> Result<(), EvalError> {
+    match check_batch(task, scenarios, theta)? {
+        1 => Ok(()),
+        _ => Err(EvalError::BatchShape {
+            len: theta.len(),
+            dim: task.dim(),
+        }),
+    }
+}
+
+/// A table of `rows × m` numbers per scenario set (payoffs: one row per candidate;
+/// statistics: one row per sum), filled piece by piece from the contiguous ranges that
+/// threads or workers computed. Where a number lands depends only on its row and
+/// scenario, so the gathering order cannot change the table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScenarioTable {
+    rows: usize,
+    m: usize,
+    data: Vec<f64>,
+}
+
+impl ScenarioTable {
+    /// A zeroed table of `rows` rows over `m` scenarios.
+    pub fn new(rows: usize, m: usize) -> ScenarioTable {
+        ScenarioTable {
+            rows,
+            m,
+            data: vec![0.0; rows * m],
+        }
+    }
+
+    /// Stores `piece` (`rows × range.len()`, row-major) at the scenarios `range`.
+    ///
+    /// # Panics
+    /// If the piece does not fit: callers check pieces that come from outside.
+    pub fn put(&mut self, range: Range<usize>, piece: &[f64]) {
+        let len = range.len();
+        assert!(
+            range.end <= self.m && piece.len() == self.rows * len,
+            "piece size"
+        );
+        for r in 0..self.rows {
+            self.data[r * self.m + range.start..r * self.m + range.end]
+                .copy_from_slice(&piece[r * len..(r + 1) * len]);
+        }
+    }
+
+    /// The numbers, row-major.
+    pub fn into_inner(self) -> Vec<f64> {
+        self.data
+    }
 }
 
 /// A payoff that is NaN or ±∞: reported, never averaged in.

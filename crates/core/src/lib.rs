@@ -11,6 +11,7 @@
 //! - [`PolicyClass`]: how a flat θ and an observation become an action.
 //! - [`Task`]: simulator + policy class + [`Horizon`]; [`Task::payoffs`] is the one
 //!   code path that computes payoffs, for every backend.
+//! - [`TaskSpec`]: the task as data, the one message every worker and rank receives.
 //! - [`Evaluator`]: the backend interface; [`Evaluation::from_payoffs`] is the one
 //!   reduction (in scenario order), so every backend gives the same bits.
 //!
@@ -61,14 +62,21 @@ mod policy;
 mod rollout;
 mod scenario;
 mod simulator;
+mod spec;
+mod statistics;
 mod task;
 
 pub use evaluation::{
-    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, Fault, check_batch,
+    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, Fault, ScenarioTable, check_batch,
+    check_candidate,
 };
 pub use normal::standard_normal_quantile;
-pub use policy::{PolicyClass, PolicyError, PolicyFile, PolicyKind, logistic, softmax};
-pub use rollout::{Episode, Horizon, StepView, Workspace, rollout, rollout_observed};
+pub use policy::{PolicyClass, PolicyError, PolicyFile, PolicyKind, StepView, logistic, softmax};
+pub use rollout::{Episode, Horizon, Workspace, rollout, rollout_observed};
 pub use scenario::{Channel, Draws, NoiseTape, ScenarioNoise, ScenarioSet, Split, slices};
-pub use simulator::{ActionSpace, Payoff, Simulator, Transition, validate_action};
+pub use simulator::{
+    ActionSpace, InputError, Payoff, Simulator, Transition, validate_action, validate_state_numbers,
+};
+pub use spec::{PolicySpec, SpecError, TaskSpec};
+pub use statistics::ObservationStatistics;
 pub use task::{Environment, NoiseCache, Task, TaskError};

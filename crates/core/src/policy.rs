@@ -22,7 +22,6 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
-use crate::rollout::StepView;
 use crate::scenario::Draws;
 use crate::simulator::ActionSpace;
 
@@ -104,6 +103,20 @@ pub enum PolicyError {
         /// The missing field.
         field: &'static str,
     },
+}
+
+/// What a rollout shows of one step, before the simulator moves: what the policy
+/// saw, its affine outputs, its own draws, and the action it chose.
+#[derive(Clone, Copy, Debug)]
+pub struct StepView<'a> {
+    /// The observation.
+    pub observation: &'a [f64],
+    /// The policy's outputs `z = W·x + b`.
+    pub outputs: &'a [f64],
+    /// The policy's draws for this step.
+    pub policy_noise: &'a [f64],
+    /// The action taken.
+    pub action: &'a [f64],
 }
 
 /// A policy class: a kind, its dimensions, and the environment's action space.

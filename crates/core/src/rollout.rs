@@ -1,6 +1,6 @@
 //! One episode of one policy on one scenario: the only place a payoff is computed.
 
-use crate::policy::PolicyClass;
+use crate::policy::{PolicyClass, StepView};
 use crate::scenario::ScenarioNoise;
 use crate::simulator::{Payoff, Simulator};
 
@@ -46,20 +46,6 @@ pub struct Horizon {
     pub steps: usize,
     /// The discount γ in `(0, 1]`.
     pub discount: f64,
-}
-
-/// What a rollout shows of one step, before the simulator moves: what the policy
-/// saw, its affine outputs, its own draws, and the action it chose.
-#[derive(Clone, Copy, Debug)]
-pub struct StepView<'a> {
-    /// The observation.
-    pub observation: &'a [f64],
-    /// The policy's outputs `z = W·x + b`.
-    pub outputs: &'a [f64],
-    /// The policy's draws for this step.
-    pub policy_noise: &'a [f64],
-    /// The action taken.
-    pub action: &'a [f64],
 }
 
 /// Runs one episode: reset from the scenario's reset draws, then observe → act →

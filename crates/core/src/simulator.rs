@@ -78,43 +78,200 @@ pub trait Simulator: Send + Sync {
     /// Advances `state` in place under `action` and the step's draws.
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition;
     /// Checks a state given from outside (`pegasus sim step`): finite and of the right
-    /// length, plus any invariant the simulator relies on. The message names the problem.
-    fn validate_state(&self, state: &[f64]) -> Result<(), String> {
-        if state.len() != self.state_dim() {
-            return Err(format!(
-                "state has {} numbers, {} expects {}",
-                state.len(),
-                self.id(),
-                self.state_dim()
-            ));
-        }
-        if let Some(bad) = state.iter().find(|x| !x.is_finite()) {
-            return Err(format!("state holds the non-finite number {bad}"));
-        }
-        Ok(())
+    /// length ([`validate_state_numbers`]), plus any invariant the simulator relies on.
+    fn validate_state(&self, state: &[f64]) -> Result<(), InputError> {
+        validate_state_numbers(self, state)
+    }
+}
+
+/// Why a state or an action given from outside was refused. The message names the
+/// input (`state` or `action`) and what is wrong with it.
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum InputError {
+    /// The state does not have [`Simulator::state_dim`] numbers.
+    #[error("state has {found} numbers, {env} expects {expected}")]
+    WrongStateLength {
+        /// The simulator's id.
+        env: &'static str,
+        /// Numbers given.
+        found: usize,
+        /// Numbers the simulator's state holds.
+        expected: usize,
+    },
+    /// The action does not have [`ActionSpace::dim`] components.
+    #[error("action has {found} numbers, expected {expected}")]
+    WrongActionLength {
+        /// Numbers given.
+        found: usize,
+        /// Components of the action space.
+        expected: usize,
+    },
+    /// A component is NaN or ±∞.
+    #[error("{what} holds the non-finite number {value} at index {index}")]
+    NonFinite {
+        /// `"state"` or `"action"`.
+        what: &'static str,
+        /// The first offending component.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// A discrete action that is not an integer in `0..count`.
+    #[error("action {value} is not one of the {count} discrete actions 0..{count}")]
+    NotAnAction {
+        /// The number given.
+        value: f64,
+        /// Actions there are.
+        count: usize,
+    },
+    /// A state breaks an invariant its simulator relies on.
+    #[error("{what} is {value}, not {requirement}")]
+    Invariant {
+        /// The quantity checked, naming the state components it is made of.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        requirement: &'static str,
+    },
+}
+
+/// The checks every state given from outside must pass: [`Simulator::state_dim`]
+/// numbers, all finite. The default [`Simulator::validate_state`]; an override that
+/// adds an invariant calls it first.
+pub fn validate_state_numbers<S: Simulator + ?Sized>(
+    sim: &S,
+    state: &[f64],
+) -> Result<(), InputError> {
+    if state.len() != sim.state_dim() {
+        return Err(InputError::WrongStateLength {
+            env: sim.id(),
+            found: state.len(),
+            expected: sim.state_dim(),
+        });
+    }
+    check_finite("state", state)
+}
+
+/// The first non-finite component of `values`, as an error.
+fn check_finite(what: &'static str, values: &[f64]) -> Result<(), InputError> {
+    match values.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(InputError::NonFinite {
+            what,
+            index,
+            value: values[index],
+        }),
+        None => Ok(()),
     }
 }
 
 /// Checks an action given from outside against a space: right length, finite, and
 /// for discrete spaces an integer index in range.
-pub fn validate_action(space: &ActionSpace, action: &[f64]) -> Result<(), String> {
+pub fn validate_action(space: &ActionSpace, action: &[f64]) -> Result<(), InputError> {
     if action.len() != space.dim() {
-        return Err(format!(
-            "action has {} numbers, expected {}",
-            action.len(),
-            space.dim()
-        ));
+        return Err(InputError::WrongActionLength {
+            found: action.len(),
+            expected: space.dim(),
+        });
     }
-    if let Some(bad) = action.iter().find(|x| !x.is_finite()) {
-        return Err(format!("action holds the non-finite number {bad}"));
-    }
-    if let ActionSpace::Discrete(n) = space {
-        let a = action[0];
-        if a.fract() != 0.0 || a < 0.0 || a >= *n as f64 {
-            return Err(format!(
-                "action {a} is not one of the {n} discrete actions 0..{n}"
-            ));
+    check_finite("action", action)?;
+    if let ActionSpace::Discrete(count) = *space {
+        let value = action[0];
+        if value.fract() != 0.0 || value < 0.0 || value >= count as f64 {
+            return Err(InputError::NotAnAction { value, count });
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A stand-in with a state of 2 and no dynamics.
+    struct Still;
+    impl Simulator for Still {
+        fn id(&self) -> &'static str {
+            "still"
+        }
+        fn state_dim(&self) -> usize {
+            2
+        }
+        fn observation_dim(&self) -> usize {
+            2
+        }
+        fn action_space(&self) -> ActionSpace {
+            ActionSpace::Discrete(3)
+        }
+        fn default_horizon(&self) -> usize {
+            1
+        }
+        fn reset_draws(&self) -> Draws {
+            Draws::NONE
+        }
+        fn step_draws(&self) -> Draws {
+            Draws::NONE
+        }
+        fn reset(&self, _: &[f64], state: &mut [f64]) {
+            state.fill(0.0);
+        }
+        fn observe(&self, state: &[f64], observation: &mut [f64]) {
+            observation.copy_from_slice(state);
+        }
+        fn step(&self, _: &mut [f64], _: &[f64], _: &[f64]) -> Transition {
+            Transition {
+                reward: 0.0,
+                terminated: false,
+            }
+        }
+    }
+
+    #[test]
+    fn states_are_refused_naming_what_is_wrong() {
+        assert_eq!(Still.validate_state(&[0.0, 1.0]), Ok(()));
+        let short = Still.validate_state(&[0.0]).unwrap_err();
+        assert_eq!(
+            short,
+            InputError::WrongStateLength {
+                env: "still",
+                found: 1,
+                expected: 2
+            }
+        );
+        assert_eq!(short.to_string(), "state has 1 numbers, still expects 2");
+        let infinite = Still.validate_state(&[0.0, f64::INFINITY]).unwrap_err();
+        assert_eq!(
+            infinite.to_string(),
+            "state holds the non-finite number inf at index 1"
+        );
+    }
+
+    #[test]
+    fn actions_are_refused_naming_what_is_wrong() {
+        let space = Still.action_space();
+        assert_eq!(validate_action(&space, &[2.0]), Ok(()));
+        assert_eq!(
+            validate_action(&space, &[1.0, 0.0])
+                .unwrap_err()
+                .to_string(),
+            "action has 2 numbers, expected 1"
+        );
+        assert_eq!(
+            validate_action(&space, &[f64::NAN])
+                .unwrap_err()
+                .to_string(),
+            "action holds the non-finite number NaN at index 0"
+        );
+        for value in [3.0, -1.0, 0.5] {
+            assert_eq!(
+                validate_action(&space, &[value]),
+                Err(InputError::NotAnAction { value, count: 3 })
+            );
+        }
+        assert_eq!(
+            validate_action(&space, &[3.0]).unwrap_err().to_string(),
+            "action 3 is not one of the 3 discrete actions 0..3"
+        );
+    }
 }

@@ -4,8 +4,8 @@
 use std::ops::Range;
 use std::sync::Arc;
 
-use crate::policy::PolicyClass;
-use crate::rollout::{Episode, Horizon, StepView, Workspace, rollout, rollout_observed};
+use crate::policy::{PolicyClass, StepView};
+use crate::rollout::{Episode, Horizon, Workspace, rollout, rollout_observed};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
 use crate::simulator::Simulator;
 

@@ -65,7 +65,7 @@ const RESET_RANGE: f64 = 0.1;
 
 impl Acrobot {
     /// Acrobot with the given disturbance.
-    pub fn new(config: AcrobotConfig) -> Result<Acrobot, String> {
+    pub fn new(config: AcrobotConfig) -> Result<Acrobot, crate::ConfigError> {
         crate::check_non_negative("torque_noise_max", config.torque_noise_max)?;
         Ok(Acrobot { config })
     }

@@ -106,7 +106,7 @@ const SHAPING: f64 = 0.00004;
 
 impl Bicycle {
     /// The task with the given noise and goal.
-    pub fn new(config: BicycleConfig) -> Result<Bicycle, String> {
+    pub fn new(config: BicycleConfig) -> Result<Bicycle, crate::ConfigError> {
         for (field, value) in [
             ("displacement_noise", config.displacement_noise),
             ("initial_tilt", config.initial_tilt),

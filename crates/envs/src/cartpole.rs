@@ -69,7 +69,7 @@ const THETA_THRESHOLD: f64 = 12.0 * 2.0 * std::f64::consts::PI / 360.0; // rad
 
 impl CartPole {
     /// CartPole with the given disturbance settings.
-    pub fn new(config: CartPoleConfig) -> Result<CartPole, String> {
+    pub fn new(config: CartPoleConfig) -> Result<CartPole, crate::ConfigError> {
         crate::check_non_negative("wind_std", config.wind_std)?;
         crate::check_non_negative("initial_range", config.initial_range)?;
         Ok(CartPole { config })
@@ -145,5 +145,58 @@ impl Simulator for CartPole {
             reward: 1.0,
             terminated,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ConfigError, EnvError};
+
+    #[test]
+    fn a_bad_configuration_is_refused_naming_the_field() {
+        assert_eq!(
+            CartPole::new(CartPoleConfig {
+                wind_std: -1.0,
+                ..CartPoleConfig::default()
+            })
+            .unwrap_err(),
+            ConfigError::Field {
+                field: "wind_std",
+                value: -1.0,
+                requirement: "a finite number ≥ 0"
+            }
+        );
+        let config = serde_json::json!({"initial_range": -0.5});
+        let Err(err) = crate::build("cartpole", Some(&config)) else {
+            panic!("a negative range was accepted")
+        };
+        assert!(matches!(
+            err,
+            EnvError::Config {
+                env: "cartpole",
+                ..
+            }
+        ));
+        assert_eq!(
+            err.to_string(),
+            "bad configuration for cartpole: `initial_range` must be a finite number ≥ 0, not -0.5"
+        );
+        let config = serde_json::json!({"wind_stdev": 1.0});
+        let Err(err) = crate::build("cartpole", Some(&config)) else {
+            panic!("an unknown field was accepted")
+        };
+        assert!(matches!(
+            err,
+            EnvError::Parse {
+                env: "cartpole",
+                ..
+            }
+        ));
+        assert!(
+            err.to_string()
+                .contains("unknown field `wind_stdev`, expected `wind_std` or `initial_range`"),
+            "{err}"
+        );
     }
 }

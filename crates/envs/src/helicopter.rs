@@ -43,7 +43,7 @@
 //!   with `σ = (0.1941, 0.2975, 0.6058, 0.1508, 0.2492, 0.0734)`.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
+use pegasus_core::{ActionSpace, Draws, InputError, Simulator, Transition, validate_state_numbers};
 use serde::Deserialize;
 
 /// Settable parameters (`--env-config`).
@@ -89,7 +89,7 @@ const NOISE_MEMORY: f64 = 0.8;
 
 impl Helicopter {
     /// The task with the given wind and noise.
-    pub fn new(config: HelicopterConfig) -> Result<Helicopter, String> {
+    pub fn new(config: HelicopterConfig) -> Result<Helicopter, crate::ConfigError> {
         crate::check_non_negative("wind_max", config.wind_max)?;
         crate::check_non_negative("noise_scale", config.noise_scale)?;
         Ok(Helicopter { config })
@@ -248,19 +248,15 @@ impl Simulator for Helicopter {
         }
     }
 
-    fn validate_state(&self, state: &[f64]) -> Result<(), String> {
-        if state.len() != self.state_dim() || state.iter().any(|x| !x.is_finite()) {
-            return Err(format!(
-                "state has {} numbers, {} expects 22 finite ones",
-                state.len(),
-                self.id()
-            ));
-        }
+    fn validate_state(&self, state: &[f64]) -> Result<(), InputError> {
+        validate_state_numbers(self, state)?;
         let norm = state[9..13].iter().map(|x| x * x).sum::<f64>().sqrt();
         if (norm - 1.0).abs() > 1e-6 {
-            return Err(format!(
-                "the orientation quaternion (state 9..13) has norm {norm}, not 1"
-            ));
+            return Err(InputError::Invariant {
+                what: "the norm of the orientation quaternion (state 9..13)",
+                value: norm,
+                requirement: "1",
+            });
         }
         Ok(())
     }
@@ -341,6 +337,36 @@ mod tests {
         let t = heli.step(&mut tilted, &[0.0, 0.0, 0.0, 0.2327], &[0.0; 6]);
         assert!(t.terminated);
         assert_eq!(t.reward, -1748.78 * 6000.0);
+    }
+
+    #[test]
+    fn a_state_needs_a_unit_quaternion() {
+        let heli = Helicopter::new(HelicopterConfig::default()).unwrap();
+        assert_eq!(heli.validate_state(&hover_state()), Ok(()));
+        assert_eq!(
+            heli.validate_state(&hover_state()[1..]),
+            Err(InputError::WrongStateLength {
+                env: "helicopter-hover",
+                found: 21,
+                expected: 22
+            })
+        );
+        let mut state = hover_state();
+        state[3] = f64::NAN;
+        assert!(matches!(
+            heli.validate_state(&state),
+            Err(InputError::NonFinite {
+                what: "state",
+                index: 3,
+                ..
+            })
+        ));
+        let mut state = hover_state();
+        state[12] = 2.0;
+        assert_eq!(
+            heli.validate_state(&state).unwrap_err().to_string(),
+            "the norm of the orientation quaternion (state 9..13) is 2, not 1"
+        );
     }
 
     #[test]

@@ -31,7 +31,7 @@ pub use acrobot::{Acrobot, AcrobotConfig};
 pub use bicycle::{Bicycle, BicycleConfig};
 pub use cartpole::{BALANCING_POLICY, CartPole, CartPoleConfig};
 pub use helicopter::{CRASH_STEP_PENALTY, EPISODE_STEPS, Helicopter, HelicopterConfig};
-pub use lqg::{Lqg, LqgConfig, LqgOptimum};
+pub use lqg::{GainError, Lqg, LqgConfig, LqgError, LqgOptimum, RiccatiFailure};
 pub use mountain_car::{MountainCar, MountainCarConfig};
 pub use pendulum::{Pendulum, PendulumConfig};
 
@@ -97,14 +97,57 @@ pub enum EnvError {
         /// The ids there are, comma-separated.
         known: String,
     },
-    /// The configuration does not fit the environment.
-    #[error("bad configuration for {env}: {message}")]
+    /// The configuration is not a JSON object of the environment's fields (an
+    /// unknown field, a number where a list belongs, ...).
+    #[error("bad configuration for {env}: {error}")]
+    Parse {
+        /// The environment id.
+        env: &'static str,
+        /// What serde found, naming the field.
+        error: serde_json::Error,
+    },
+    /// The configuration parsed but its values do not make an environment.
+    #[error("bad configuration for {env}: {error}")]
     Config {
         /// The environment id.
         env: &'static str,
         /// What is wrong, naming the field.
-        message: String,
+        error: ConfigError,
     },
+    /// A task spec out of range.
+    #[error(transparent)]
+    Spec(pegasus_core::SpecError),
+    /// The spec's policy class does not fit the environment.
+    #[error("the policy class does not fit {env}: {error}")]
+    Policy {
+        /// The environment id.
+        env: &'static str,
+        /// Why.
+        error: pegasus_core::PolicyError,
+    },
+    /// The task could not be put together.
+    #[error(transparent)]
+    Task(pegasus_core::TaskError),
+}
+
+/// Why an environment's constructor refused its configuration; the message names
+/// the field.
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// A number outside the range the field allows.
+    #[error("`{field}` must be {requirement}, not {value}")]
+    Field {
+        /// The field, as in the JSON configuration.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it must be (`"a finite number ≥ 0"`, `"finite"`).
+        requirement: &'static str,
+    },
+    /// The LQG system's matrices do not make a solvable system.
+    #[error(transparent)]
+    Lqg(#[from] LqgError),
 }
 
 /// The registry entry for `id`.
@@ -130,7 +173,7 @@ pub fn build(
 ) -> Result<Arc<dyn Environment>, EnvError> {
     let info = info(id)?;
     let env = info.id;
-    let bad = |message: String| EnvError::Config { env, message };
+    let bad = |error: ConfigError| EnvError::Config { env, error };
     Ok(match env {
         "cartpole" => Arc::new(CartPole::new(parse(env, config)?).map_err(bad)?),
         "pendulum" => Arc::new(Pendulum::new(parse(env, config)?).map_err(bad)?),
@@ -145,10 +188,7 @@ pub fn build(
 
 /// The LQG system of `config` (the double integrator by default), validated and solved.
 pub fn lqg(config: Option<&serde_json::Value>) -> Result<Lqg, EnvError> {
-    Lqg::new(parse("lqg", config)?).map_err(|message| EnvError::Config {
-        env: "lqg",
-        message,
-    })
+    Lqg::new(parse("lqg", config)?).map_err(|error| EnvError::Config { env: "lqg", error })
 }
 
 fn parse<C: DeserializeOwned + Default>(
@@ -157,20 +197,43 @@ fn parse<C: DeserializeOwned + Default>(
 ) -> Result<C, EnvError> {
     match config {
         None => Ok(C::default()),
-        Some(value) => C::deserialize(value).map_err(|e| EnvError::Config {
-            env,
-            message: e.to_string(),
-        }),
+        Some(value) => C::deserialize(value).map_err(|error| EnvError::Parse { env, error }),
     }
 }
 
 /// Refuses negative or non-finite scales, naming the field.
-fn check_non_negative(field: &str, value: f64) -> Result<(), String> {
+fn check_non_negative(field: &'static str, value: f64) -> Result<(), ConfigError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(format!(
-            "`{field}` must be a finite number ≥ 0, not {value}"
-        ))
+        Err(ConfigError::Field {
+            field,
+            value,
+            requirement: "a finite number ≥ 0",
+        })
     }
+}
+
+/// The task a spec describes: its environment built over its config, its policy class
+/// for that environment, its horizon. Coordinators, farm workers and MPI ranks all
+/// build their task here, so they build the same one.
+pub fn build_task(spec: &pegasus_core::TaskSpec) -> Result<pegasus_core::Task, EnvError> {
+    spec.validate().map_err(EnvError::Spec)?;
+    let env = build(&spec.env, spec.env_config.as_ref())?;
+    let sim = env.simulator();
+    let class = pegasus_core::PolicyClass::new(
+        spec.policy.kind,
+        sim.observation_dim(),
+        sim.action_space(),
+        spec.policy.bias,
+    )
+    .map_err(|error| EnvError::Policy {
+        env: sim.id(),
+        error,
+    })?;
+    let horizon = pegasus_core::Horizon {
+        steps: spec.horizon,
+        discount: spec.discount,
+    };
+    pegasus_core::Task::new(env, class, horizon).map_err(EnvError::Task)
 }

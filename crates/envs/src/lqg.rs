@@ -32,8 +32,13 @@
 //! `G = [[I, 0], [LC, L]]`; `J(F) = tr(Q S_xx) + tr(F'RF S_x̂x̂)`.
 
 use nalgebra::{Complex, DMatrix};
-use pegasus_core::{ActionSpace, Draws, Payoff, Simulator, Transition};
+use pegasus_core::{
+    ActionSpace, Draws, Payoff, PolicyClass, PolicyError, PolicyFile, PolicyKind, Simulator,
+    Transition,
+};
 use serde::Deserialize;
+
+use crate::ConfigError;
 
 /// The system matrices (`--env-config`), as nested lists of rows.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -87,6 +92,200 @@ pub struct LqgOptimum {
     pub average_cost: f64,
     /// `tr(PW)`: the average cost of full-state LQR, a lower bound.
     pub lqr_average_cost: f64,
+}
+
+/// Why an LQG system was refused; the message names the matrix (`A`, `B`, `C`, `Q`,
+/// `R`, `W` or `V`, as in the JSON configuration).
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum LqgError {
+    /// A row of a different length than row 0.
+    #[error("matrix {matrix}: row {row} has {found} entries, row 0 has {expected}")]
+    RaggedRow {
+        /// The matrix.
+        matrix: &'static str,
+        /// The offending row.
+        row: usize,
+        /// Its entries.
+        found: usize,
+        /// Entries in row 0.
+        expected: usize,
+    },
+    /// An entry that is NaN or ±∞.
+    #[error("matrix {matrix}: row {row} holds the non-finite number {value}")]
+    NonFinite {
+        /// The matrix.
+        matrix: &'static str,
+        /// The row holding it.
+        row: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// Not as many rows as the other matrices ask for.
+    #[error("matrix {matrix} has {found} rows, expected {expected}")]
+    WrongRowCount {
+        /// The matrix.
+        matrix: &'static str,
+        /// Rows given.
+        found: usize,
+        /// Rows it needs.
+        expected: usize,
+    },
+    /// Not as many columns as the other matrices ask for.
+    #[error("matrix {matrix} has {found} columns, expected {expected}")]
+    WrongColumnCount {
+        /// The matrix.
+        matrix: &'static str,
+        /// Columns given.
+        found: usize,
+        /// Columns it needs.
+        expected: usize,
+    },
+    /// `A` is empty or not square.
+    #[error("matrix {matrix} must be square and non-empty, not {rows}×{columns}")]
+    NotSquare {
+        /// The matrix (`A`).
+        matrix: &'static str,
+        /// Its rows.
+        rows: usize,
+        /// Its columns.
+        columns: usize,
+    },
+    /// No inputs (`B` without columns) or no observations (`C` without rows).
+    #[error("matrix {matrix} needs at least one {needs}")]
+    Empty {
+        /// The matrix (`B` or `C`).
+        matrix: &'static str,
+        /// `"column"` or `"row"`.
+        needs: &'static str,
+    },
+    /// More states or observations than the step's buffers hold.
+    #[error("matrix {matrix}: at most {limit} states and observations, not {found}")]
+    TooLarge {
+        /// The matrix whose size is too large (`A` for states, `C` for observations).
+        matrix: &'static str,
+        /// The limit.
+        limit: usize,
+        /// The size given.
+        found: usize,
+    },
+    /// A cost or covariance that is not symmetric.
+    #[error("matrix {matrix} is not symmetric")]
+    NotSymmetric {
+        /// The matrix (`Q`, `R`, `W` or `V`).
+        matrix: &'static str,
+    },
+    /// `R` or `V` with an eigenvalue ≤ 0.
+    #[error(
+        "matrix {matrix} is not positive definite (smallest eigenvalue {smallest_eigenvalue:e})"
+    )]
+    NotPositiveDefinite {
+        /// The matrix (`R` or `V`).
+        matrix: &'static str,
+        /// Its smallest eigenvalue.
+        smallest_eigenvalue: f64,
+    },
+    /// `Q` or `W` with a negative eigenvalue.
+    #[error(
+        "matrix {matrix} is not positive semi-definite (smallest eigenvalue {smallest_eigenvalue:e})"
+    )]
+    NotPositiveSemiDefinite {
+        /// The matrix (`Q` or `W`).
+        matrix: &'static str,
+        /// Its smallest eigenvalue.
+        smallest_eigenvalue: f64,
+    },
+    /// A mode of `A` on or outside the unit circle that `B` cannot steer.
+    #[error(
+        "matrix B: the pair (A, B) is not stabilizable: the mode {mode} of A cannot be steered"
+    )]
+    NotStabilizable {
+        /// The eigenvalue of `A`.
+        mode: Complex<f64>,
+    },
+    /// A mode of `A` on or outside the unit circle that `C` does not observe.
+    #[error("matrix C: the pair (A, C) is not detectable: the mode {mode} of A is not observed")]
+    NotDetectable {
+        /// The eigenvalue of `A`.
+        mode: Complex<f64>,
+    },
+    /// An unstable mode of `A` that `Q` does not penalize.
+    #[error(
+        "matrix Q: the unstable mode {mode} of A carries no cost, so the optimal control leaves it unstable"
+    )]
+    UncostedMode {
+        /// The eigenvalue of `A`.
+        mode: Complex<f64>,
+    },
+    /// An unstable mode of `A` that `W` does not excite.
+    #[error(
+        "matrix W: the unstable mode {mode} of A has no process noise, so the Kalman filter does not converge"
+    )]
+    UnexcitedMode {
+        /// The eigenvalue of `A`.
+        mode: Complex<f64>,
+    },
+    /// A Riccati equation could not be solved.
+    #[error("{equation} Riccati equation: {failure}")]
+    Riccati {
+        /// `"control"` (`A, B, Q, R`) or `"filter"` (`A', C', W, V`).
+        equation: &'static str,
+        /// What went wrong.
+        failure: RiccatiFailure,
+    },
+    /// A matrix the solution inverts is singular.
+    #[error("{what} is singular")]
+    Singular {
+        /// The matrix, as in the theory (`R + B'PB`, `CΣC' + V`).
+        what: &'static str,
+    },
+    /// The optimal gain leaves `A − BK` unstable.
+    #[error("matrix Q: the optimal control does not stabilize the system")]
+    UnstableControl,
+    /// The Kalman gain leaves `(I − LC)A` unstable.
+    #[error("matrix W: the Kalman filter's error dynamics are unstable")]
+    UnstableFilter,
+}
+
+/// Why the doubling iteration of a Riccati equation gave no solution.
+#[derive(Clone, Copy, Debug, thiserror::Error, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum RiccatiFailure {
+    /// The input weight (`R`, or `V` for the filter) cannot be inverted.
+    #[error("matrix {matrix} is singular")]
+    SingularWeight {
+        /// `R` or `V`.
+        matrix: &'static str,
+    },
+    /// `I + G H` was singular at some iteration.
+    #[error("the doubling iteration met a singular matrix")]
+    SingularIteration,
+    /// The iterate grew to ±∞ or NaN.
+    #[error("the Riccati iteration diverged")]
+    Diverged,
+    /// No fixed point within the iteration limit.
+    #[error("the Riccati iteration did not converge")]
+    NotConverged,
+}
+
+/// Why a policy file is not a gain whose exact cost [`Lqg::gain_of_policy`] can read.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum GainError {
+    /// The policy is not linear, or has a non-zero bias.
+    #[error(
+        "the exact cost needs a linear policy without bias (a pure gain u = W·x̂), not a {kind} policy{}",
+        if *with_bias { " with a bias" } else { "" }
+    )]
+    NotAPureGain {
+        /// The file's policy kind.
+        kind: PolicyKind,
+        /// Whether it has a non-zero bias.
+        with_bias: bool,
+    },
+    /// The file does not fit the system (its dimensions, a non-finite weight, ...).
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
 }
 
 /// The LQG environment.
@@ -158,28 +357,44 @@ fn quadratic(m: &[f64], x: &[f64]) -> f64 {
 
 impl Lqg {
     /// The LQG system of `config`, validated and solved.
-    pub fn new(config: LqgConfig) -> Result<Lqg, String> {
+    pub fn new(config: LqgConfig) -> Result<Lqg, ConfigError> {
         let a = matrix("A", &config.a, None, None)?;
         let n = a.nrows();
         if n == 0 || a.ncols() != n {
-            return Err(format!(
-                "matrix A must be square and non-empty, not {}×{}",
-                a.nrows(),
-                a.ncols()
-            ));
+            return Err(LqgError::NotSquare {
+                matrix: "A",
+                rows: a.nrows(),
+                columns: a.ncols(),
+            }
+            .into());
         }
         let b = matrix("B", &config.b, Some(n), None)?;
         let m = b.ncols();
         let c = matrix("C", &config.c, None, Some(n))?;
         let p = c.nrows();
-        if m == 0 || p == 0 {
-            return Err("matrices B and C need at least one column and one row".into());
+        if m == 0 {
+            return Err(LqgError::Empty {
+                matrix: "B",
+                needs: "column",
+            }
+            .into());
         }
-        if n.max(p) > MAX_SMALL {
-            return Err(format!(
-                "matrix A: at most {MAX_SMALL} states and observations, not {}",
-                n.max(p)
-            ));
+        if p == 0 {
+            return Err(LqgError::Empty {
+                matrix: "C",
+                needs: "row",
+            }
+            .into());
+        }
+        for (matrix, found) in [("A", n), ("C", p)] {
+            if found > MAX_SMALL {
+                return Err(LqgError::TooLarge {
+                    matrix,
+                    limit: MAX_SMALL,
+                    found,
+                }
+                .into());
+            }
         }
         let q = matrix("Q", &config.q, Some(n), Some(n))?;
         let r = matrix("R", &config.r, Some(m), Some(m))?;
@@ -189,18 +404,11 @@ impl Lqg {
         check_symmetric_definite("R", &r, true)?;
         check_symmetric_definite("W", &w, false)?;
         check_symmetric_definite("V", &v, true)?;
-        check_stabilizable(&a, &b).map_err(|lambda| {
-            format!("matrix B: the pair (A, B) is not stabilizable: the mode {lambda} of A cannot be steered")
-        })?;
-        check_stabilizable(&a.transpose(), &c.transpose()).map_err(|lambda| {
-            format!("matrix C: the pair (A, C) is not detectable: the mode {lambda} of A is not observed")
-        })?;
-        check_stabilizable(&a.transpose(), &q).map_err(|lambda| {
-            format!("matrix Q: the unstable mode {lambda} of A carries no cost, so the optimal control leaves it unstable")
-        })?;
-        check_stabilizable(&a, &w).map_err(|lambda| {
-            format!("matrix W: the unstable mode {lambda} of A has no process noise, so the Kalman filter does not converge")
-        })?;
+        check_stabilizable(&a, &b).map_err(|mode| LqgError::NotStabilizable { mode })?;
+        check_stabilizable(&a.transpose(), &c.transpose())
+            .map_err(|mode| LqgError::NotDetectable { mode })?;
+        check_stabilizable(&a.transpose(), &q).map_err(|mode| LqgError::UncostedMode { mode })?;
+        check_stabilizable(&a, &w).map_err(|mode| LqgError::UnexcitedMode { mode })?;
 
         let matrices = Matrices {
             a,
@@ -242,64 +450,111 @@ impl Lqg {
     pub fn average_cost_of_policy(&self, gain: &DMatrix<f64>) -> Option<f64> {
         average_cost(&self.matrices, &self.optimum.kalman_gain, &(-gain))
     }
+
+    /// The optimal controller `u = −K x̂` as a policy file for env `lqg`: a linear
+    /// policy without bias whose weights are `−K`.
+    pub fn optimal_policy_file(&self) -> PolicyFile {
+        self.gain_class()
+            .to_file((-&self.optimum.gain).transpose().as_slice(), "lqg")
+    }
+
+    /// The gain `G` (m × n, `u = G x̂`) of a policy file, for
+    /// [`Lqg::average_cost_of_policy`]. Only a linear policy without bias (or with an
+    /// all-zero one) is a pure gain; its dimensions must fit this system.
+    pub fn gain_of_policy(&self, file: &PolicyFile) -> Result<DMatrix<f64>, GainError> {
+        let with_bias = file
+            .bias
+            .as_ref()
+            .is_some_and(|b| b.iter().any(|x| *x != 0.0));
+        if file.kind != PolicyKind::Linear || with_bias {
+            return Err(GainError::NotAPureGain {
+                kind: file.kind,
+                with_bias,
+            });
+        }
+        let theta = self.gain_class().params_from_file(&PolicyFile {
+            bias: None,
+            ..file.clone()
+        })?;
+        Ok(DMatrix::from_row_slice(self.m, self.n, &theta))
+    }
+
+    /// The linear policies without bias on `x̂`: the pure gains.
+    fn gain_class(&self) -> PolicyClass {
+        PolicyClass::new(PolicyKind::Linear, self.n, self.action_space(), false)
+            .expect("a linear policy drives any continuous actions")
+    }
 }
 
 /// A matrix from nested lists, with its expected shape checked.
 fn matrix(
-    name: &str,
+    name: &'static str,
     rows: &[Vec<f64>],
     nrows: Option<usize>,
     ncols: Option<usize>,
-) -> Result<DMatrix<f64>, String> {
+) -> Result<DMatrix<f64>, LqgError> {
     let width = rows.first().map_or(0, Vec::len);
     for (i, row) in rows.iter().enumerate() {
         if row.len() != width {
-            return Err(format!(
-                "matrix {name}: row {i} has {} entries, row 0 has {width}",
-                row.len()
-            ));
+            return Err(LqgError::RaggedRow {
+                matrix: name,
+                row: i,
+                found: row.len(),
+                expected: width,
+            });
         }
-        if let Some(bad) = row.iter().find(|x| !x.is_finite()) {
-            return Err(format!(
-                "matrix {name}: row {i} holds the non-finite number {bad}"
-            ));
+        if let Some(&value) = row.iter().find(|x| !x.is_finite()) {
+            return Err(LqgError::NonFinite {
+                matrix: name,
+                row: i,
+                value,
+            });
         }
     }
     if let Some(expected) = nrows
         && rows.len() != expected
     {
-        return Err(format!(
-            "matrix {name} has {} rows, expected {expected}",
-            rows.len()
-        ));
+        return Err(LqgError::WrongRowCount {
+            matrix: name,
+            found: rows.len(),
+            expected,
+        });
     }
     if let Some(expected) = ncols
         && width != expected
     {
-        return Err(format!(
-            "matrix {name} has {width} columns, expected {expected}"
-        ));
+        return Err(LqgError::WrongColumnCount {
+            matrix: name,
+            found: width,
+            expected,
+        });
     }
     Ok(DMatrix::from_fn(rows.len(), width, |i, j| rows[i][j]))
 }
 
 /// Symmetric, and positive definite (`strict`) or semi-definite.
-fn check_symmetric_definite(name: &str, m: &DMatrix<f64>, strict: bool) -> Result<(), String> {
+fn check_symmetric_definite(
+    name: &'static str,
+    m: &DMatrix<f64>,
+    strict: bool,
+) -> Result<(), LqgError> {
     let scale = m.amax().max(1.0);
     if (m - m.transpose()).amax() > 1e-12 * scale {
-        return Err(format!("matrix {name} is not symmetric"));
+        return Err(LqgError::NotSymmetric { matrix: name });
     }
     let smallest = m.clone().symmetric_eigenvalues().min();
     let tolerance = 1e-12 * scale;
     if strict && smallest <= tolerance {
-        return Err(format!(
-            "matrix {name} is not positive definite (smallest eigenvalue {smallest:e})"
-        ));
+        return Err(LqgError::NotPositiveDefinite {
+            matrix: name,
+            smallest_eigenvalue: smallest,
+        });
     }
     if !strict && smallest < -tolerance {
-        return Err(format!(
-            "matrix {name} is not positive semi-definite (smallest eigenvalue {smallest:e})"
-        ));
+        return Err(LqgError::NotPositiveSemiDefinite {
+            matrix: name,
+            smallest_eigenvalue: smallest,
+        });
     }
     Ok(())
 }
@@ -347,22 +602,26 @@ fn spectral_radius(m: &DMatrix<f64>) -> f64 {
 
 /// The stabilizing solution of `X = A'XA − A'XB(R + B'XB)⁻¹B'XA + Q` by the
 /// structure-preserving doubling algorithm (Chu, Fan & Lin 2005), which converges
-/// quadratically.
+/// quadratically. `r_name` names `r` in the configuration (`R`, or `V` for the filter).
 fn dare(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
-) -> Result<DMatrix<f64>, String> {
+    r_name: &'static str,
+) -> Result<DMatrix<f64>, RiccatiFailure> {
     let n = a.nrows();
-    let r_inv = r.clone().try_inverse().ok_or("R is singular")?;
+    let r_inv = r
+        .clone()
+        .try_inverse()
+        .ok_or(RiccatiFailure::SingularWeight { matrix: r_name })?;
     let mut ak = a.clone();
     let mut gk = b * r_inv * b.transpose();
     let mut hk = q.clone();
     for _ in 0..200 {
         let inverse = (DMatrix::identity(n, n) + &gk * &hk)
             .try_inverse()
-            .ok_or("the doubling iteration met a singular matrix")?;
+            .ok_or(RiccatiFailure::SingularIteration)?;
         let a_next = &ak * &inverse * &ak;
         let g_next = &gk + &ak * &inverse * &gk * ak.transpose();
         let h_next = &hk + ak.transpose() * &hk * &inverse * &ak;
@@ -371,34 +630,44 @@ fn dare(
         gk = g_next;
         hk = h_next;
         if !hk.iter().all(|x| x.is_finite()) {
-            return Err("the Riccati iteration diverged".into());
+            return Err(RiccatiFailure::Diverged);
         }
         if change <= 1e-15 * hk.amax().max(1.0) {
             return Ok((&hk + hk.transpose()) * 0.5);
         }
     }
-    Err("the Riccati iteration did not converge".into())
+    Err(RiccatiFailure::NotConverged)
 }
 
 /// Solves the control and filter Riccati equations and the optimal cost.
-fn solve(s: &Matrices) -> Result<LqgOptimum, String> {
-    let p = dare(&s.a, &s.b, &s.q, &s.r).map_err(|e| format!("control Riccati equation: {e}"))?;
+fn solve(s: &Matrices) -> Result<LqgOptimum, LqgError> {
+    let riccati = |equation| move |failure| LqgError::Riccati { equation, failure };
+    let singular = |what| LqgError::Singular { what };
+    let p = dare(&s.a, &s.b, &s.q, &s.r, "R").map_err(riccati("control"))?;
     let btpb = s.b.transpose() * &p * &s.b;
-    let k =
-        (&s.r + &btpb).try_inverse().ok_or("R + B'PB is singular")? * s.b.transpose() * &p * &s.a;
-    let sigma = dare(&s.a.transpose(), &s.c.transpose(), &s.w, &s.v)
-        .map_err(|e| format!("filter Riccati equation: {e}"))?;
+    let k = (&s.r + &btpb)
+        .try_inverse()
+        .ok_or_else(|| singular("R + B'PB"))?
+        * s.b.transpose()
+        * &p
+        * &s.a;
+    let sigma =
+        dare(&s.a.transpose(), &s.c.transpose(), &s.w, &s.v, "V").map_err(riccati("filter"))?;
     let innovation = &s.c * &sigma * s.c.transpose() + &s.v;
-    let l = &sigma * s.c.transpose() * innovation.try_inverse().ok_or("CΣC' + V is singular")?;
+    let l = &sigma
+        * s.c.transpose()
+        * innovation
+            .try_inverse()
+            .ok_or_else(|| singular("CΣC' + V"))?;
     let sigma_posterior = &sigma - &l * &s.c * &sigma;
     let lqr = (&p * &s.w).trace();
     let average_cost = lqr + (k.transpose() * (&s.r + &btpb) * &k * &sigma_posterior).trace();
     if spectral_radius(&(&s.a - &s.b * &k)) >= 1.0 {
-        return Err("matrix Q: the optimal control does not stabilize the system".into());
+        return Err(LqgError::UnstableControl);
     }
     let n = s.a.nrows();
     if spectral_radius(&((DMatrix::identity(n, n) - &l * &s.c) * &s.a)) >= 1.0 {
-        return Err("matrix W: the Kalman filter's error dynamics are unstable".into());
+        return Err(LqgError::UnstableFilter);
     }
     Ok(LqgOptimum {
         gain: k,
@@ -584,33 +853,175 @@ mod tests {
         let with = |edit: fn(&mut LqgConfig)| {
             let mut config = LqgConfig::default();
             edit(&mut config);
-            Lqg::new(config).unwrap_err()
+            match Lqg::new(config) {
+                Err(ConfigError::Lqg(error)) => error,
+                other => panic!("not an LQG error: {other:?}"),
+            }
         };
+        let message = |edit| with(edit).to_string();
         assert_eq!(
             with(|c| c.b = vec![vec![0.0, 1.0]]),
+            LqgError::WrongRowCount {
+                matrix: "B",
+                found: 1,
+                expected: 2
+            }
+        );
+        assert_eq!(
+            message(|c| c.b = vec![vec![0.0, 1.0]]),
             "matrix B has 1 rows, expected 2"
         );
         assert_eq!(
-            with(|c| c.a[1] = vec![1.0]),
+            message(|c| c.a[1] = vec![1.0]),
             "matrix A: row 1 has 1 entries, row 0 has 2"
         );
         assert_eq!(
-            with(|c| c.w = vec![vec![0.01, 0.001], vec![0.0, 0.01]]),
+            message(|c| c.c = vec![vec![1.0]]),
+            "matrix C has 1 columns, expected 2"
+        );
+        assert_eq!(
+            message(|c| c.a = vec![vec![1.0, 0.1]]),
+            "matrix A must be square and non-empty, not 1×2"
+        );
+        assert_eq!(
+            message(|c| c.b = vec![vec![], vec![]]),
+            "matrix B needs at least one column"
+        );
+        assert_eq!(
+            message(|c| c.c = vec![]),
+            "matrix C has 0 columns, expected 2"
+        );
+        assert_eq!(
+            message(|c| c.w = vec![vec![0.01, 0.001], vec![0.0, 0.01]]),
             "matrix W is not symmetric"
         );
-        assert!(with(|c| c.v = vec![vec![0.0]]).starts_with("matrix V is not positive definite"));
         assert!(
-            with(|c| c.q = vec![vec![1.0, 2.0], vec![2.0, 1.0]])
+            message(|c| c.v = vec![vec![0.0]]).starts_with("matrix V is not positive definite")
+        );
+        assert!(matches!(
+            with(|c| c.r = vec![vec![-1.0]]),
+            LqgError::NotPositiveDefinite { matrix: "R", smallest_eigenvalue } if smallest_eigenvalue == -1.0
+        ));
+        assert!(
+            message(|c| c.q = vec![vec![1.0, 2.0], vec![2.0, 1.0]])
                 .starts_with("matrix Q is not positive semi-definite")
         );
         // Velocity unobserved, position uncontrolled.
         assert!(
-            with(|c| c.b = vec![vec![0.0], vec![0.0]])
+            message(|c| c.b = vec![vec![0.0], vec![0.0]])
                 .starts_with("matrix B: the pair (A, B) is not stabilizable")
         );
         assert!(
-            with(|c| c.c = vec![vec![0.0, 0.0]])
+            message(|c| c.c = vec![vec![0.0, 0.0]])
                 .starts_with("matrix C: the pair (A, C) is not detectable")
+        );
+        assert!(matches!(
+            with(|c| c.q = vec![vec![0.0, 0.0], vec![0.0, 0.0]]),
+            LqgError::UncostedMode { .. }
+        ));
+        assert!(matches!(
+            with(|c| c.w = vec![vec![0.0, 0.0], vec![0.0, 0.0]]),
+            LqgError::UnexcitedMode { .. }
+        ));
+    }
+
+    #[test]
+    fn the_optimal_policy_file_holds_minus_k_bit_for_bit() {
+        let lqg = Lqg::new(LqgConfig::default()).unwrap();
+        let file = lqg.optimal_policy_file();
+        assert_eq!(file.kind, PolicyKind::Linear);
+        assert_eq!((file.input_dim, file.output_dim), (2, 1));
+        assert_eq!(file.bias, None);
+        assert_eq!(file.env.as_deref(), Some("lqg"));
+        let gain = lqg.gain_of_policy(&file).unwrap();
+        let minus_k = -&lqg.optimum().gain;
+        assert_eq!(gain.shape(), minus_k.shape());
+        for (g, k) in gain.iter().zip(minus_k.iter()) {
+            assert_eq!(g.to_bits(), k.to_bits());
+        }
+        assert_eq!(
+            lqg.average_cost_of_policy(&gain),
+            lqg.average_cost_of_policy(&minus_k)
+        );
+        // Through JSON too, as `pegasus lqg-optimum --policy` reads it back.
+        let text = serde_json::to_string(&file).unwrap();
+        let read: PolicyFile = serde_json::from_str(&text).unwrap();
+        assert_eq!(lqg.gain_of_policy(&read).unwrap(), gain);
+        // An all-zero bias is still a pure gain.
+        let zero_bias = PolicyFile {
+            bias: Some(vec![0.0]),
+            ..file
+        };
+        assert_eq!(lqg.gain_of_policy(&zero_bias).unwrap(), gain);
+    }
+
+    #[test]
+    fn the_gain_of_several_inputs_is_read_row_by_row() {
+        let config = LqgConfig {
+            b: vec![vec![0.005, 0.0], vec![0.1, 0.1]],
+            r: vec![vec![0.1, 0.0], vec![0.0, 0.2]],
+            ..LqgConfig::default()
+        };
+        let lqg = Lqg::new(config).unwrap();
+        let file = PolicyFile {
+            kind: PolicyKind::Linear,
+            input_dim: 2,
+            output_dim: 2,
+            weights: vec![vec![1.0, 2.0], vec![3.0, 4.0]],
+            bias: None,
+            log_std: None,
+            env: None,
+        };
+        assert_eq!(
+            lqg.gain_of_policy(&file).unwrap(),
+            DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 3.0, 4.0])
+        );
+        let optimal = lqg.optimal_policy_file();
+        assert_eq!(lqg.gain_of_policy(&optimal).unwrap(), -&lqg.optimum().gain);
+    }
+
+    #[test]
+    fn only_a_pure_gain_of_the_right_size_has_an_exact_cost() {
+        let lqg = Lqg::new(LqgConfig::default()).unwrap();
+        let gain = lqg.optimal_policy_file();
+        let biased = PolicyFile {
+            bias: Some(vec![0.5]),
+            ..gain.clone()
+        };
+        let refused = lqg.gain_of_policy(&biased).unwrap_err();
+        assert_eq!(
+            refused,
+            GainError::NotAPureGain {
+                kind: PolicyKind::Linear,
+                with_bias: true
+            }
+        );
+        assert!(
+            refused.to_string().starts_with(
+                "the exact cost needs a linear policy without bias (a pure gain u = W·x̂)"
+            ),
+            "{refused}"
+        );
+        let gaussian = PolicyFile {
+            kind: PolicyKind::Gaussian,
+            log_std: Some(vec![0.0]),
+            ..gain.clone()
+        };
+        assert!(matches!(
+            lqg.gain_of_policy(&gaussian),
+            Err(GainError::NotAPureGain {
+                kind: PolicyKind::Gaussian,
+                with_bias: false
+            })
+        ));
+        let too_wide = PolicyFile {
+            input_dim: 3,
+            weights: vec![vec![1.0, 2.0, 3.0]],
+            ..gain
+        };
+        assert_eq!(
+            lqg.gain_of_policy(&too_wide).unwrap_err().to_string(),
+            "field `input_dim` has length 3, expected 2"
         );
     }
 

@@ -57,7 +57,7 @@ const POWER: f64 = 0.0015;
 
 impl MountainCar {
     /// Mountain car with the given disturbance.
-    pub fn new(config: MountainCarConfig) -> Result<MountainCar, String> {
+    pub fn new(config: MountainCarConfig) -> Result<MountainCar, crate::ConfigError> {
         crate::check_non_negative("force_noise_std", config.force_noise_std)?;
         Ok(MountainCar { config })
     }

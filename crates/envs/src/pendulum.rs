@@ -63,10 +63,14 @@ const MAX_TORQUE: f64 = 2.0; // N·m
 
 impl Pendulum {
     /// Pendulum with the given settings.
-    pub fn new(config: PendulumConfig) -> Result<Pendulum, String> {
+    pub fn new(config: PendulumConfig) -> Result<Pendulum, crate::ConfigError> {
         crate::check_non_negative("torque_noise_std", config.torque_noise_std)?;
         if !config.g.is_finite() {
-            return Err(format!("`g` must be finite, not {}", config.g));
+            return Err(crate::ConfigError::Field {
+                field: "g",
+                value: config.g,
+                requirement: "finite",
+            });
         }
         Ok(Pendulum { config })
     }

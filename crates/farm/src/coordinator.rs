@@ -1,6 +1,6 @@
-//! The coordinator: starts worker processes, hands each a contiguous slice of the
-//! scenarios for every batch, gathers their payoffs, and re-runs the slices of
-//! workers that die or hang.
+//! The coordinator: starts worker processes, hands each its task spec through shared
+//! memory and a contiguous slice of the scenarios for every batch, gathers their
+//! results, and re-runs the slices of workers that die or hang.
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -15,14 +15,14 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use pegasus_core::{
-    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, ScenarioSet, Split, Task,
-    check_batch, slices,
+    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, ObservationStatistics, ScenarioSet,
+    ScenarioTable, Task, TaskSpec, check_batch, check_candidate, slices,
 };
 
 use crate::error::FarmError;
 use crate::protocol::{
     Assignment, MAX_ASSIGNMENTS, PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader,
-    ResultKind, probe_payoffs,
+    ResultKind, TaskHeader, probe_payoffs,
 };
 use crate::run_space::RunSpace;
 use crate::services::{Services, spin_then_block};
@@ -34,8 +34,11 @@ pub struct FarmOptions {
     pub workers: usize,
     /// The executable a worker runs.
     pub program: PathBuf,
-    /// Its arguments, before those the farm adds (prefix, slot, …): the task.
+    /// Its arguments (the subcommand), before those the farm adds: the run's address
+    /// and the worker's slot.
     pub args: Vec<OsString>,
+    /// Bytes of scenario noise the workers may keep between batches, in all.
+    pub noise_budget: usize,
     /// Busy-poll time before blocking, on both sides (default 50 µs).
     pub spin: Duration,
     /// A worker with work that has not been heard from for this long is taken for
@@ -55,6 +58,7 @@ impl FarmOptions {
             workers,
             program,
             args,
+            noise_budget: 0,
             spin: Duration::from_micros(50),
             stall_timeout: Duration::from_secs(2),
             startup_timeout: Duration::from_secs(30),
@@ -97,15 +101,17 @@ pub struct Farm {
     task: Task,
     options: FarmOptions,
     run_id: u64,
-    capacity: usize,
     probe: [f64; 2],
     workers: Vec<WorkerProcess>,
     next_slot: u32,
     next_request: u64,
     stats: FarmStats,
     last_node_poll: Instant,
+    /// The task spec's JSON bytes, sent to every worker that joins.
+    spec: Vec<u8>,
     // iceoryx2 ports, then the services and node, then the namespace: fields drop in
     // order, so the namespace is removed last.
+    task_publisher: Publisher<ipc::Service, [u8], TaskHeader>,
     requests: Publisher<ipc::Service, [f64], RequestHeader>,
     results: Subscriber<ipc::Service, [f64], ResultHeader>,
     wake_workers: Notifier<ipc::Service>,
@@ -132,9 +138,12 @@ fn same_bits(a: [f64; 2], b: [f64; 2]) -> bool {
 }
 
 impl Farm {
-    /// Starts `options.workers` workers for `task` and waits until all are ready.
-    pub fn start(task: Task, options: FarmOptions) -> Result<Farm, FarmError> {
+    /// Starts `options.workers` workers for the task of `spec` and waits until all are
+    /// ready, each having built the same task (their probe payoffs equal ours).
+    pub fn start(spec: &TaskSpec, options: FarmOptions) -> Result<Farm, FarmError> {
         iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Fatal);
+        let task = pegasus_envs::build_task(spec)?;
+        let spec = spec.to_json();
         let workers = options.workers.max(1);
         if workers > MAX_ASSIGNMENTS {
             return Err(FarmError::Limits(format!(
@@ -153,8 +162,14 @@ impl Farm {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| FarmError::ipc("create the coordinator node", e))?;
-        let services = Services::new(&node, capacity, true)?;
+        let services = Services::new(&node, Some(capacity))?;
         let stall = options.stall_timeout;
+        let task_publisher = services
+            .task
+            .publisher_builder()
+            .initial_max_slice_len(spec.len().max(1))
+            .create()
+            .map_err(|e| FarmError::ipc("publish the task", e))?;
         let requests = services
             .requests
             .publisher_builder()
@@ -198,13 +213,14 @@ impl Farm {
             task,
             options,
             run_id,
-            capacity,
             probe,
             workers: Vec::new(),
             next_slot: 0,
             next_request: 0,
             stats: FarmStats::default(),
             last_node_poll: Instant::now(),
+            spec,
+            task_publisher,
             requests,
             results,
             wake_workers,
@@ -224,7 +240,6 @@ impl Farm {
     fn spawn(&mut self) -> Result<(), FarmError> {
         let slot = self.next_slot;
         self.next_slot += 1;
-        let spin_us = self.options.spin.as_micros().to_string();
         let mut command = Command::new(&self.options.program);
         command
             .args(&self.options.args)
@@ -234,9 +249,7 @@ impl Farm {
             .arg(self.space.root())
             .args(["--run-id", &self.run_id.to_string()])
             .args(["--slot", &slot.to_string()])
-            .args(["--capacity", &self.capacity.to_string()])
             .args(["--parent-pid", &std::process::id().to_string()])
-            .args(["--spin-us", &spin_us])
             .stdin(Stdio::null())
             .stdout(Stdio::null());
         let child = command.spawn().map_err(|source| FarmError::Spawn {
@@ -258,7 +271,7 @@ impl Farm {
     fn wait_until_ready(&mut self) -> Result<(), FarmError> {
         let deadline = Instant::now() + self.options.startup_timeout;
         while self.workers.iter().any(|w| !w.ready) {
-            self.drain(|_, _| Ok(()))?;
+            self.drain(|_, _, _| Ok(()))?;
             for worker in &mut self.workers {
                 if let Ok(Some(status)) = worker.child.try_wait() {
                     return Err(FarmError::StartupExit {
@@ -286,7 +299,7 @@ impl Farm {
     /// Handles every result sample that has arrived; payoffs go to `deliver`.
     fn drain(
         &mut self,
-        mut deliver: impl FnMut(&ResultHeader, &[f64]) -> Result<(), FarmError>,
+        mut deliver: impl FnMut(ResultKind, &ResultHeader, &[f64]) -> Result<(), FarmError>,
     ) -> Result<(), FarmError> {
         loop {
             let sample = match self.results.receive() {
@@ -304,15 +317,23 @@ impl Farm {
                 continue; // a worker already declared dead
             };
             worker.last_heard = Instant::now();
-            match header.kind {
-                k if k == ResultKind::Ready as u32 => {
-                    if header.version != PROTOCOL_VERSION {
-                        return Err(FarmError::VersionMismatch {
-                            slot: header.slot,
-                            theirs: header.version,
-                            ours: PROTOCOL_VERSION,
-                        });
-                    }
+            let kind = ResultKind::try_from(header.kind).map_err(|e| FarmError::Worker {
+                slot: header.slot,
+                message: format!("sent a message of {e}"),
+            })?;
+            match kind {
+                ResultKind::Joined | ResultKind::Ready if header.version != PROTOCOL_VERSION => {
+                    return Err(FarmError::VersionMismatch {
+                        slot: header.slot,
+                        theirs: header.version,
+                        ours: PROTOCOL_VERSION,
+                    });
+                }
+                ResultKind::Joined => {
+                    worker.node_id = header.node_id;
+                    self.send_task()?;
+                }
+                ResultKind::Ready => {
                     if header.dim as usize != self.task.dim()
                         || !same_bits(header.probe, self.probe)
                     {
@@ -330,16 +351,42 @@ impl Farm {
                     worker.ready = true;
                     worker.node_id = header.node_id;
                 }
-                k if k == ResultKind::Error as u32 => {
+                ResultKind::Error => {
                     return Err(FarmError::Worker {
                         slot: header.slot,
                         message: header.message(),
                     });
                 }
-                k if k == ResultKind::Payoffs as u32 => deliver(&header, sample.payload())?,
-                _ => {} // a heartbeat: being heard from is all it says
+                ResultKind::Payoffs | ResultKind::Statistics => {
+                    deliver(kind, &header, sample.payload())?
+                }
+                ResultKind::Heartbeat => {} // being heard from is all it says
             }
         }
+    }
+
+    /// Publishes the task spec to the workers that wait for it.
+    fn send_task(&mut self) -> Result<(), FarmError> {
+        let header = TaskHeader {
+            version: PROTOCOL_VERSION,
+            reserved: 0,
+            run_id: self.run_id,
+            spin_nanos: u64::try_from(self.options.spin.as_nanos()).unwrap_or(u64::MAX),
+            noise_budget: (self.options.noise_budget / self.options.workers.max(1)) as u64,
+        };
+        let mut sample = self
+            .task_publisher
+            .loan_slice_uninit(self.spec.len())
+            .map_err(|e| FarmError::ipc("loan the task sample", e))?;
+        *sample.user_header_mut() = header;
+        sample
+            .write_from_slice(&self.spec)
+            .send()
+            .map_err(|e| FarmError::ipc("send the task", e))?;
+        self.wake_workers
+            .notify()
+            .map_err(|e| FarmError::ipc("wake the workers", e))?;
+        Ok(())
     }
 
     /// Publishes one request and wakes the workers.
@@ -362,14 +409,12 @@ impl Farm {
             run_id: self.run_id,
             request_id: self.next_request,
             batch_id,
-            seed: scenarios.seed,
-            split: u32::from(scenarios.split == Split::Heldout),
             assignment_count: assignments.len() as u32,
-            scenario_count: scenarios.count as u64,
             candidates: (thetas.len() / self.task.dim().max(1)) as u64,
             dim: self.task.dim() as u64,
             ..RequestHeader::default()
         };
+        header.set_scenarios(scenarios);
         header.assignments[..assignments.len()].copy_from_slice(assignments);
         let mut sample = self
             .requests
@@ -473,18 +518,25 @@ impl Farm {
         dead
     }
 
-    /// One batch through the workers.
-    fn run_batch(
+    /// One request through the workers: every scenario's `rows` numbers (a batch's
+    /// payoffs, or one candidate's observation statistics), gathered into a table,
+    /// with the steps simulated.
+    fn run_request(
         &mut self,
+        kind: RequestKind,
         scenarios: &ScenarioSet,
         thetas: &[f64],
-        candidates: usize,
-    ) -> Result<Evaluation, FarmError> {
+        rows: usize,
+    ) -> Result<(ScenarioTable, u64), FarmError> {
+        let expected = match kind {
+            RequestKind::Statistics => ResultKind::Statistics,
+            _ => ResultKind::Payoffs,
+        };
         let m = scenarios.count;
         self.stats.batches += 1;
         let batch_id = self.stats.batches;
         let started = Instant::now();
-        let mut table = vec![0.0; candidates * m];
+        let mut table = ScenarioTable::new(rows, m);
         let mut steps = 0u64;
         let mut compute = Duration::ZERO;
         let whole = 0..m as u64;
@@ -496,19 +548,17 @@ impl Farm {
         if outstanding.is_empty() {
             orphaned.push(0..m as u64);
         } else {
-            self.publish(
-                RequestKind::Evaluate,
-                batch_id,
-                scenarios,
-                thetas,
-                &outstanding,
-            )?;
+            self.publish(kind, batch_id, scenarios, thetas, &outstanding)?;
         }
         let spin = self.options.spin;
         loop {
-            let mut deliver = |header: &ResultHeader, payoffs: &[f64]| -> Result<(), FarmError> {
+            let mut deliver = |kind: ResultKind,
+                               header: &ResultHeader,
+                               numbers: &[f64]|
+             -> Result<(), FarmError> {
                 let position = outstanding.iter().position(|a| {
-                    header.batch_id == batch_id
+                    kind == expected
+                        && header.batch_id == batch_id
                         && a.slot == header.slot
                         && a.start == header.start
                         && a.end == header.end
@@ -518,16 +568,13 @@ impl Farm {
                 };
                 let (start, end) = (header.start as usize, header.end as usize);
                 let len = end - start;
-                if payoffs.len() != candidates * len {
+                if numbers.len() != rows * len || header.rows != rows as u64 {
                     return Err(FarmError::Worker {
                         slot: header.slot,
-                        message: format!("sent {} payoffs for {candidates} × {len}", payoffs.len()),
+                        message: format!("sent {} numbers for {rows} × {len}", numbers.len()),
                     });
                 }
-                for c in 0..candidates {
-                    table[c * m + start..c * m + end]
-                        .copy_from_slice(&payoffs[c * len..(c + 1) * len]);
-                }
+                table.put(start..end, numbers);
                 steps += header.steps;
                 compute = compute.max(Duration::from_nanos(header.compute_nanos));
                 outstanding.swap_remove(position);
@@ -557,13 +604,7 @@ impl Farm {
                 {
                     worker.last_heard = Instant::now();
                 }
-                self.publish(
-                    RequestKind::Evaluate,
-                    batch_id,
-                    scenarios,
-                    thetas,
-                    &recovery,
-                )?;
+                self.publish(kind, batch_id, scenarios, thetas, &recovery)?;
                 self.stats.recoveries += 1;
                 outstanding.extend(recovery);
             }
@@ -574,7 +615,7 @@ impl Farm {
             wall: started.elapsed(),
             compute,
         };
-        Ok(Evaluation::from_payoffs(m, table, steps))
+        Ok((table, steps))
     }
 }
 
@@ -596,8 +637,32 @@ impl Evaluator for Farm {
         thetas: &[f64],
     ) -> Result<Evaluation, EvalError> {
         let candidates = check_batch(&self.task, scenarios, thetas)?;
-        self.run_batch(scenarios, thetas, candidates)
-            .map_err(|e| EvalError::Backend(Box::new(e)))
+        let m = scenarios.count;
+        if candidates == 0 {
+            return Ok(Evaluation::from_payoffs(m, Vec::new(), 0));
+        }
+        let (table, steps) = self
+            .run_request(RequestKind::Evaluate, scenarios, thetas, candidates)
+            .map_err(|e| EvalError::Backend(Box::new(e)))?;
+        Ok(Evaluation::from_payoffs(m, table.into_inner(), steps))
+    }
+
+    fn observation_statistics(
+        &mut self,
+        scenarios: &ScenarioSet,
+        theta: &[f64],
+    ) -> Result<ObservationStatistics, EvalError> {
+        check_candidate(&self.task, scenarios, theta)?;
+        let n = self.task.policy().input_dim();
+        let rows = ObservationStatistics::rows(n);
+        let (table, _) = self
+            .run_request(RequestKind::Statistics, scenarios, theta, rows)
+            .map_err(|e| EvalError::Backend(Box::new(e)))?;
+        Ok(ObservationStatistics::from_table(
+            n,
+            scenarios.count,
+            &table.into_inner(),
+        ))
     }
 
     fn last_timing(&self) -> Option<BatchTiming> {

@@ -87,6 +87,9 @@ pub enum FarmError {
         /// The last one, described.
         last: String,
     },
+    /// The task spec does not describe a task that can be built.
+    #[error(transparent)]
+    Task(#[from] pegasus_envs::EnvError),
     /// The batch does not fit the protocol's limits.
     #[error("{0}")]
     Limits(String),

@@ -1,22 +1,30 @@
 //! The messages coordinator and workers exchange through iceoryx2, in one place so
-//! both sides agree on layout and type names.
+//! both sides agree on layout, type names and meaning.
 //!
-//! Four services live under each run's prefix:
+//! Five services live under each run's prefix:
+//! - `task` (publish-subscribe, `[u8]` with a [`TaskHeader`]): the run's task spec as
+//!   JSON bytes (`pegasus_core::TaskSpec`) and the worker's settings, published each
+//!   time a worker announces itself; a worker reads it once, at startup;
 //! - `requests` (publish-subscribe, `[f64]` with a [`RequestHeader`]): the coordinator
 //!   publishes one sample per request, carrying the K × dim candidate parameters;
 //! - `results` (publish-subscribe, `[f64]` with a [`ResultHeader`]): each worker loans
-//!   one sample per assigned range, computes its K × len payoffs straight into it and
-//!   sends it; readiness, heartbeats and errors travel here too, with no payload;
+//!   one sample per assigned range, computes its rows × len numbers straight into it
+//!   and sends it; announcements, readiness, heartbeats and errors travel here too,
+//!   with no payload;
 //! - `wake-workers` and `wake-coordinator` (events): a notification after every send,
 //!   since a subscriber cannot be waited on directly.
 //!
-//! Safe overflow is off on both data services: a result is never overwritten unread.
+//! A worker's life: subscribe → [`ResultKind::Joined`] → read the task →
+//! [`ResultKind::Ready`] with its probe payoffs → answer requests until
+//! [`RequestKind::Stop`]. Safe overflow is off on `requests` and `results` (a result is
+//! never overwritten unread) and on for `task` (every copy is the same).
 
 use iceoryx2::prelude::ZeroCopySend;
+use pegasus_core::{ScenarioSet, Split};
 
 /// Bumped whenever a header or the meaning of a field changes. A worker that speaks
 /// another version is refused at startup.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Most ranges one request can assign.
 pub const MAX_ASSIGNMENTS: usize = 64;
@@ -25,23 +33,54 @@ pub const MAX_ASSIGNMENTS: usize = 64;
 pub const MAX_MESSAGE: usize = 240;
 
 /// Service names, under the run's prefix.
+pub const TASK: &str = "pegasus-farm/task";
+/// See [`TASK`].
 pub const REQUESTS: &str = "pegasus-farm/requests";
-/// See [`REQUESTS`].
+/// See [`TASK`].
 pub const RESULTS: &str = "pegasus-farm/results";
-/// See [`REQUESTS`].
+/// See [`TASK`].
 pub const WAKE_WORKERS: &str = "pegasus-farm/wake-workers";
-/// See [`REQUESTS`].
+/// See [`TASK`].
 pub const WAKE_COORDINATOR: &str = "pegasus-farm/wake-coordinator";
+
+/// A header field that holds no known value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {field} {value}")]
+pub struct UnknownValue {
+    /// The field.
+    pub field: &'static str,
+    /// What it held.
+    pub value: u64,
+}
+
+/// Ties a `#[repr(u32)]` message-kind enum to its wire values, both ways.
+macro_rules! wire_kind {
+    ($kind:ident, $field:literal, { $($variant:ident = $value:literal),+ $(,)? }) => {
+        impl TryFrom<u32> for $kind {
+            type Error = UnknownValue;
+            fn try_from(value: u32) -> Result<$kind, UnknownValue> {
+                match value {
+                    $($value => Ok($kind::$variant),)+
+                    _ => Err(UnknownValue { field: $field, value: u64::from(value) }),
+                }
+            }
+        }
+    };
+}
 
 /// What a request asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
 pub enum RequestKind {
-    /// Compute the payoffs of the assigned ranges.
+    /// Compute the payoffs of the assigned ranges: K rows.
     Evaluate = 1,
     /// Exit.
     Stop = 2,
+    /// Compute the observation statistics of the one candidate on the assigned ranges:
+    /// `ObservationStatistics::rows(n)` rows.
+    Statistics = 3,
 }
+wire_kind!(RequestKind, "request kind", { Evaluate = 1, Stop = 2, Statistics = 3 });
 
 /// What a result sample carries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,6 +94,30 @@ pub enum ResultKind {
     Heartbeat = 3,
     /// The worker cannot go on; `message` says why.
     Error = 4,
+    /// Observation statistics of `start..end`, rows × (end − start), row-major.
+    Statistics = 5,
+    /// The worker has joined and waits for the task.
+    Joined = 6,
+}
+wire_kind!(ResultKind, "result kind", {
+    Ready = 1, Payoffs = 2, Heartbeat = 3, Error = 4, Statistics = 5, Joined = 6,
+});
+
+/// The header of the task sample, whose payload is the task spec's JSON bytes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("pegasus_farm::TaskHeader")]
+#[repr(C)]
+pub struct TaskHeader {
+    /// [`PROTOCOL_VERSION`] of the sender.
+    pub version: u32,
+    /// Padding, zero.
+    pub reserved: u32,
+    /// The run.
+    pub run_id: u64,
+    /// How long a worker busy-polls for the next request before blocking, in ns.
+    pub spin_nanos: u64,
+    /// Bytes of scenario noise a worker may keep between batches.
+    pub noise_budget: u64,
 }
 
 /// One range of scenarios for one worker slot.
@@ -127,6 +190,39 @@ impl RequestHeader {
     pub fn assignments(&self) -> &[Assignment] {
         &self.assignments[..(self.assignment_count as usize).min(MAX_ASSIGNMENTS)]
     }
+
+    /// Writes the scenario set into `seed`, `split` and `scenario_count`.
+    pub fn set_scenarios(&mut self, scenarios: &ScenarioSet) {
+        self.seed = scenarios.seed;
+        self.split = match scenarios.split {
+            Split::Training => 0,
+            Split::Heldout => 1,
+        };
+        self.scenario_count = scenarios.count as u64;
+    }
+
+    /// The scenario set of `seed`, `split` and `scenario_count`.
+    pub fn scenarios(&self) -> Result<ScenarioSet, UnknownValue> {
+        let split = match self.split {
+            0 => Split::Training,
+            1 => Split::Heldout,
+            other => {
+                return Err(UnknownValue {
+                    field: "split",
+                    value: u64::from(other),
+                });
+            }
+        };
+        let count = usize::try_from(self.scenario_count).map_err(|_| UnknownValue {
+            field: "scenario count",
+            value: self.scenario_count,
+        })?;
+        Ok(ScenarioSet {
+            seed: self.seed,
+            split,
+            count,
+        })
+    }
 }
 
 /// Header of a result sample.
@@ -152,8 +248,8 @@ pub struct ResultHeader {
     pub start: u64,
     /// One past the last scenario of the payoffs.
     pub end: u64,
-    /// K.
-    pub candidates: u64,
+    /// Rows of the payload: K for payoffs, the statistics' rows for statistics.
+    pub rows: u64,
     /// Steps simulated for these payoffs.
     pub steps: u64,
     /// Wall time the worker spent computing them, in nanoseconds.
@@ -183,7 +279,7 @@ impl Default for ResultHeader {
             batch_id: 0,
             start: 0,
             end: 0,
-            candidates: 0,
+            rows: 0,
             steps: 0,
             compute_nanos: 0,
             dim: 0,
@@ -233,6 +329,51 @@ pub fn probe_payoffs(task: &pegasus_core::Task) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn kinds_and_scenario_sets_round_trip_and_unknown_values_are_refused() {
+        for kind in [
+            RequestKind::Evaluate,
+            RequestKind::Stop,
+            RequestKind::Statistics,
+        ] {
+            assert_eq!(RequestKind::try_from(kind as u32), Ok(kind));
+        }
+        for kind in [ResultKind::Ready, ResultKind::Payoffs, ResultKind::Joined] {
+            assert_eq!(ResultKind::try_from(kind as u32), Ok(kind));
+        }
+        assert_eq!(
+            RequestKind::try_from(9).unwrap_err().to_string(),
+            "unknown request kind 9"
+        );
+        let mut header = RequestHeader::default();
+        let set = ScenarioSet::heldout(11, 1000);
+        header.set_scenarios(&set);
+        assert_eq!(header.scenarios(), Ok(set));
+        header.split = 7;
+        assert_eq!(
+            header.scenarios().unwrap_err().to_string(),
+            "unknown split 7"
+        );
+    }
+
+    /// The layouts a foreign (Python) worker mirrors: sizes, alignments and offsets.
+    #[test]
+    fn header_layouts_are_pinned() {
+        use std::mem::{align_of, offset_of, size_of};
+        assert_eq!((size_of::<TaskHeader>(), align_of::<TaskHeader>()), (32, 8));
+        assert_eq!(size_of::<Assignment>(), 24);
+        assert_eq!(
+            (size_of::<RequestHeader>(), align_of::<RequestHeader>()),
+            (72 + 24 * MAX_ASSIGNMENTS, 8)
+        );
+        assert_eq!(offset_of!(RequestHeader, assignments), 72);
+        assert_eq!(align_of::<ResultHeader>(), 16);
+        assert_eq!(offset_of!(ResultHeader, probe), 88);
+        assert_eq!(offset_of!(ResultHeader, node_id), 112);
+        assert_eq!(offset_of!(ResultHeader, message), 132);
+        assert_eq!(size_of::<ResultHeader>(), 384);
+    }
 
     #[test]
     fn messages_are_cut_at_character_boundaries() {

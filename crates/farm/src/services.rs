@@ -1,5 +1,5 @@
-//! The four services of a run, built with the same settings on both sides: the
-//! coordinator creates them, workers open them.
+//! The five services of a run: the coordinator creates them, sized for its worker
+//! count; workers open them as they are, asking for no sizes of their own.
 
 use std::time::{Duration, Instant};
 
@@ -10,15 +10,17 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::error::FarmError;
 use crate::protocol::{
-    REQUESTS, RESULTS, RequestHeader, ResultHeader, WAKE_COORDINATOR, WAKE_WORKERS,
+    REQUESTS, RESULTS, RequestHeader, ResultHeader, TASK, TaskHeader, WAKE_COORDINATOR,
+    WAKE_WORKERS,
 };
 
 /// Requests a worker's subscriber can hold unread (a batch and its recoveries).
 const REQUEST_BUFFER: usize = 8;
 
-/// The request and result services and the two wake-up event services.
+/// The task, request and result services and the two wake-up event services.
 #[derive(Debug)]
 pub(crate) struct Services {
+    pub task: publish_subscribe::PortFactory<ipc::Service, [u8], TaskHeader>,
     pub requests: publish_subscribe::PortFactory<ipc::Service, [f64], RequestHeader>,
     pub results: publish_subscribe::PortFactory<ipc::Service, [f64], ResultHeader>,
     pub wake_workers: event::PortFactory<ipc::Service>,
@@ -27,7 +29,7 @@ pub(crate) struct Services {
 
 /// Results the coordinator's subscriber can hold unread: every worker's payoffs and
 /// heartbeats of a few ticks.
-pub(crate) fn result_buffer(capacity: usize) -> usize {
+fn result_buffer(capacity: usize) -> usize {
     4 * capacity + 8
 }
 
@@ -35,78 +37,89 @@ fn service_name(name: &str) -> Result<ServiceName, FarmError> {
     ServiceName::new(name).map_err(|e| FarmError::ipc(format!("name the service {name}"), e))
 }
 
-impl Services {
-    /// Creates (coordinator) or opens (worker) the services of a run that holds at
-    /// most `capacity` worker nodes at a time, dead ones not yet cleaned up included.
-    pub fn new(
-        node: &Node<ipc::Service>,
-        capacity: usize,
-        create: bool,
-    ) -> Result<Services, FarmError> {
-        let nodes = capacity + 1;
-        let verb = if create { "create" } else { "open" };
-        let requests = node
-            .service_builder(&service_name(REQUESTS)?)
-            .publish_subscribe::<[f64]>()
-            .user_header::<RequestHeader>()
-            .enable_safe_overflow(false)
-            .history_size(0)
-            .subscriber_max_buffer_size(REQUEST_BUFFER)
-            .max_publishers(1)
-            .max_subscribers(capacity)
-            .max_nodes(nodes);
-        let requests = if create {
-            requests
-                .create()
-                .map_err(|e| FarmError::ipc(format!("{verb} {REQUESTS}"), e))?
-        } else {
-            requests
-                .open()
-                .map_err(|e| FarmError::ipc(format!("{verb} {REQUESTS}"), e))?
-        };
-
-        let results = node
-            .service_builder(&service_name(RESULTS)?)
-            .publish_subscribe::<[f64]>()
-            .user_header::<ResultHeader>()
-            .enable_safe_overflow(false)
-            .history_size(0)
-            .subscriber_max_buffer_size(result_buffer(capacity))
-            .max_publishers(capacity)
-            .max_subscribers(1)
-            .max_nodes(nodes);
-        let results = if create {
-            results
-                .create()
-                .map_err(|e| FarmError::ipc(format!("{verb} {RESULTS}"), e))?
-        } else {
-            results
-                .open()
-                .map_err(|e| FarmError::ipc(format!("{verb} {RESULTS}"), e))?
-        };
-
-        let event = |name: &str, notifiers: usize, listeners: usize| {
-            let builder = node
-                .service_builder(&service_name(name)?)
-                .event()
-                .max_notifiers(notifiers)
-                .max_listeners(listeners)
-                .max_nodes(nodes);
-            if create {
-                builder
+/// Creates a service when `capacity` is given (the coordinator), opens it otherwise.
+macro_rules! create_or_open {
+    ($builder:expr, $capacity:expr, $name:expr, |$b:ident, $c:ident| $sized:expr) => {
+        match $capacity {
+            Some($c) => {
+                let $b = $builder;
+                $sized
                     .create()
-                    .map_err(|e| FarmError::ipc(format!("{verb} {name}"), e))
-            } else {
-                builder
-                    .open()
-                    .map_err(|e| FarmError::ipc(format!("{verb} {name}"), e))
+                    .map_err(|e| FarmError::ipc(format!("create {}", $name), e))
             }
+            None => $builder
+                .open()
+                .map_err(|e| FarmError::ipc(format!("open {}", $name), e)),
+        }
+    };
+}
+
+impl Services {
+    /// Creates (`Some(capacity)`: the coordinator, for at most `capacity` worker nodes
+    /// at a time, dead ones not yet cleaned up included) or opens (`None`: a worker)
+    /// the services of a run.
+    pub fn new(node: &Node<ipc::Service>, capacity: Option<usize>) -> Result<Services, FarmError> {
+        let task = create_or_open!(
+            node.service_builder(&service_name(TASK)?)
+                .publish_subscribe::<[u8]>()
+                .user_header::<TaskHeader>(),
+            capacity,
+            TASK,
+            |b, c| b
+                .enable_safe_overflow(true)
+                .history_size(0)
+                .subscriber_max_buffer_size(1)
+                .max_publishers(1)
+                .max_subscribers(c)
+                .max_nodes(c + 1)
+        )?;
+        let requests = create_or_open!(
+            node.service_builder(&service_name(REQUESTS)?)
+                .publish_subscribe::<[f64]>()
+                .user_header::<RequestHeader>(),
+            capacity,
+            REQUESTS,
+            |b, c| b
+                .enable_safe_overflow(false)
+                .history_size(0)
+                .subscriber_max_buffer_size(REQUEST_BUFFER)
+                .max_publishers(1)
+                .max_subscribers(c)
+                .max_nodes(c + 1)
+        )?;
+        let results = create_or_open!(
+            node.service_builder(&service_name(RESULTS)?)
+                .publish_subscribe::<[f64]>()
+                .user_header::<ResultHeader>(),
+            capacity,
+            RESULTS,
+            |b, c| b
+                .enable_safe_overflow(false)
+                .history_size(0)
+                .subscriber_max_buffer_size(result_buffer(c))
+                .max_publishers(c)
+                .max_subscribers(1)
+                .max_nodes(c + 1)
+        )?;
+        let event = |name: &str, many_notifiers: bool| {
+            create_or_open!(
+                node.service_builder(&service_name(name)?).event(),
+                capacity,
+                name,
+                |b, c| {
+                    let (notifiers, listeners) = if many_notifiers { (c, 1) } else { (1, c) };
+                    b.max_notifiers(notifiers)
+                        .max_listeners(listeners)
+                        .max_nodes(c + 1)
+                }
+            )
         };
         Ok(Services {
+            task,
             requests,
             results,
-            wake_workers: event(WAKE_WORKERS, 1, capacity)?,
-            wake_coordinator: event(WAKE_COORDINATOR, capacity, 1)?,
+            wake_workers: event(WAKE_WORKERS, false)?,
+            wake_coordinator: event(WAKE_COORDINATOR, true)?,
         })
     }
 }

@@ -1,18 +1,22 @@
-//! A worker process: evaluates the scenario ranges it is assigned, until told to stop
-//! or until its coordinator is gone.
+//! A worker process: joins a run, reads its task spec from shared memory, then
+//! evaluates the scenario ranges it is assigned until told to stop or until its
+//! coordinator is gone.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::BackpressureAction;
+use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use pegasus_core::{NoiseCache, ScenarioSet, Split, Task};
+use pegasus_core::{NoiseCache, ObservationStatistics, ScenarioSet, Task, TaskSpec};
 
 use crate::error::FarmError;
 use crate::protocol::{
-    PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader, ResultKind, probe_payoffs,
+    Assignment, PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader, ResultKind, TaskHeader,
+    probe_payoffs,
 };
 use crate::run_space::RunSpace;
 use crate::services::{Services, spin_then_block};
@@ -23,8 +27,11 @@ const HEARTBEAT: Duration = Duration::from_millis(100);
 const IDLE_TICK: Duration = Duration::from_millis(100);
 /// How long a send may wait for room in the coordinator's buffer.
 const SEND_TIMEOUT: Duration = Duration::from_secs(5);
+/// How long a worker waits for the task after it joined.
+const TASK_TIMEOUT: Duration = Duration::from_secs(30);
 
-/// What a worker is told on its command line by the coordinator that starts it.
+/// The run a worker joins and its place in it: all a worker's command line carries.
+/// The task itself comes through shared memory.
 #[derive(Clone, Debug)]
 pub struct WorkerOptions {
     /// The run's shared-memory prefix.
@@ -35,22 +42,16 @@ pub struct WorkerOptions {
     pub run_id: u64,
     /// This worker's slot.
     pub slot: u32,
-    /// Worker nodes the run's services hold at most.
-    pub capacity: usize,
     /// The coordinator's pid: the worker exits when it is no longer its parent.
     pub parent_pid: u32,
-    /// How long to busy-poll for the next request before blocking.
-    pub spin: Duration,
-    /// Bytes of scenario noise to keep between batches.
-    pub noise_budget: usize,
     /// The protocol version to announce (tests set another to check the refusal).
     pub announce_version: u32,
 }
 
 type ResultPublisher = Publisher<ipc::Service, [f64], ResultHeader>;
 
-/// Runs a worker for `task` until the coordinator sends stop (`Ok`) or disappears.
-pub fn serve(task: &Task, options: &WorkerOptions) -> Result<(), FarmError> {
+/// Runs a worker until the coordinator sends stop (`Ok`) or disappears.
+pub fn serve(options: &WorkerOptions) -> Result<(), FarmError> {
     die_with_parent(options.parent_pid)?;
     iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Fatal);
 
@@ -64,7 +65,12 @@ pub fn serve(task: &Task, options: &WorkerOptions) -> Result<(), FarmError> {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| FarmError::ipc("create the worker node", e))?;
-    let services = Services::new(&node, options.capacity, false)?;
+    let services = Services::new(&node, None)?;
+    let task_subscriber = services
+        .task
+        .subscriber_builder()
+        .create()
+        .map_err(|e| FarmError::ipc("subscribe to the task", e))?;
     let requests = services
         .requests
         .subscriber_builder()
@@ -102,21 +108,40 @@ pub fn serve(task: &Task, options: &WorkerOptions) -> Result<(), FarmError> {
         wake: &wake_coordinator,
         options,
     };
+    let mut joined = outbox.header(ResultKind::Joined);
+    joined.version = options.announce_version;
+    joined.node_id = node.id().value();
+    outbox.send_header(joined)?;
+
+    let (task, settings) = match receive_task(&task_subscriber, &woken, options) {
+        Ok(received) => received,
+        Err(FarmError::Worker { message, .. }) => {
+            outbox.send_error(&message)?;
+            return Err(FarmError::Worker {
+                slot: options.slot,
+                message,
+            });
+        }
+        Err(e) => return Err(e),
+    };
+    drop(task_subscriber);
+    let spin = Duration::from_nanos(settings.spin_nanos);
+
     let mut ready = outbox.header(ResultKind::Ready);
     ready.version = options.announce_version;
     ready.dim = task.dim() as u64;
-    ready.probe = probe_payoffs(task);
+    ready.probe = probe_payoffs(&task);
     ready.node_id = node.id().value();
     outbox.send_header(ready)?;
 
-    let mut cache = NoiseCache::new(options.noise_budget);
+    let mut cache = NoiseCache::new(usize::try_from(settings.noise_budget).unwrap_or(usize::MAX));
     loop {
         let received = requests
             .receive()
             .map_err(|e| FarmError::ipc("receive a request", e))?;
         let Some(sample) = received else {
             let arrived = || requests.has_samples().unwrap_or(true);
-            if !spin_then_block(&woken, options.spin, IDLE_TICK, arrived)? {
+            if !spin_then_block(&woken, spin, IDLE_TICK, arrived)? {
                 parent_alive(options.parent_pid)?;
             }
             continue;
@@ -136,48 +161,106 @@ pub fn serve(task: &Task, options: &WorkerOptions) -> Result<(), FarmError> {
                 message,
             });
         }
-        if header.kind == RequestKind::Stop as u32 {
+        let checked = RequestKind::try_from(header.kind)
+            .map_err(|e| e.to_string())
+            .and_then(|kind| {
+                let scenarios = header.scenarios().map_err(|e| e.to_string())?;
+                check_request(kind, &header, sample.payload().len(), task.dim())?;
+                Ok((kind, scenarios))
+            });
+        let (kind, scenarios) = match checked {
+            Ok(checked) => checked,
+            Err(message) => {
+                outbox.send_error(&message)?;
+                continue;
+            }
+        };
+        if kind == RequestKind::Stop {
             return Ok(());
         }
-        if let Err(message) = check_request(&header, sample.payload().len(), task.dim()) {
-            outbox.send_error(&message)?;
-            continue;
-        }
-        let scenarios = ScenarioSet {
-            seed: header.seed,
-            split: if header.split == 1 {
-                Split::Heldout
-            } else {
-                Split::Training
-            },
-            count: header.scenario_count as usize,
-        };
-        for assignment in header
+        let mine = header
             .assignments()
             .iter()
-            .filter(|a| a.slot == options.slot)
-        {
-            outbox.send_payoffs(
-                task,
-                &header,
-                sample.payload(),
-                &scenarios,
+            .filter(|a| a.slot == options.slot);
+        for assignment in mine {
+            let job = Job {
+                task: &task,
+                request: &header,
+                thetas: sample.payload(),
+                scenarios: &scenarios,
                 assignment,
-                &mut cache,
-            )?;
+            };
+            match kind {
+                RequestKind::Evaluate => outbox.send_payoffs(&job, &mut cache)?,
+                RequestKind::Statistics => outbox.send_statistics(&job)?,
+                RequestKind::Stop => {}
+            }
         }
     }
 }
 
-/// What is wrong with a request, if anything.
-fn check_request(header: &RequestHeader, payload_len: usize, dim: usize) -> Result<(), String> {
-    if header.dim as usize != dim {
+/// Waits for the run's task sample and builds the task it describes. A spec that
+/// cannot be read or built comes back as [`FarmError::Worker`] with the reason.
+fn receive_task(
+    subscriber: &Subscriber<ipc::Service, [u8], TaskHeader>,
+    woken: &Listener<ipc::Service>,
+    options: &WorkerOptions,
+) -> Result<(Task, TaskHeader), FarmError> {
+    let deadline = Instant::now() + TASK_TIMEOUT;
+    loop {
+        let received = subscriber
+            .receive()
+            .map_err(|e| FarmError::ipc("receive the task", e))?;
+        if let Some(sample) = received {
+            let header = *sample.user_header();
+            if header.run_id != options.run_id {
+                continue;
+            }
+            let refuse = |message: String| FarmError::Worker {
+                slot: options.slot,
+                message,
+            };
+            if header.version != PROTOCOL_VERSION {
+                return Err(refuse(format!(
+                    "the coordinator speaks farm protocol {}, this worker {PROTOCOL_VERSION}",
+                    header.version
+                )));
+            }
+            let spec = TaskSpec::from_json(sample.payload()).map_err(|e| refuse(e.to_string()))?;
+            let task = pegasus_envs::build_task(&spec).map_err(|e| refuse(e.to_string()))?;
+            return Ok((task, header));
+        }
+        if Instant::now() > deadline {
+            return Err(FarmError::CoordinatorGone);
+        }
+        let arrived = || subscriber.has_samples().unwrap_or(true);
+        if !spin_then_block(woken, Duration::ZERO, IDLE_TICK, arrived)? {
+            parent_alive(options.parent_pid)?;
+        }
+    }
+}
+
+/// What is wrong with a request of `kind`, if anything.
+fn check_request(
+    kind: RequestKind,
+    header: &RequestHeader,
+    payload_len: usize,
+    dim: usize,
+) -> Result<(), String> {
+    if kind == RequestKind::Stop {
+        return Ok(());
+    }
+    if header.dim != dim as u64 {
         return Err(format!(
             "the request has {} parameters per candidate, the task {dim}",
             header.dim
         ));
     }
-    if header.candidates == 0 || header.candidates * header.dim != payload_len as u64 {
+    let one_candidate = kind != RequestKind::Statistics || header.candidates == 1;
+    if header.candidates == 0
+        || !one_candidate
+        || header.candidates.checked_mul(header.dim) != Some(payload_len as u64)
+    {
         return Err(format!(
             "the request carries {payload_len} numbers, not {} candidates of {}",
             header.candidates, header.dim
@@ -192,6 +275,15 @@ fn check_request(header: &RequestHeader, payload_len: usize, dim: usize) -> Resu
         }
     }
     Ok(())
+}
+
+/// One assignment of one request.
+struct Job<'a> {
+    task: &'a Task,
+    request: &'a RequestHeader,
+    thetas: &'a [f64],
+    scenarios: &'a ScenarioSet,
+    assignment: &'a Assignment,
 }
 
 /// The worker's sending side.
@@ -238,22 +330,19 @@ impl Outbox<'_> {
         self.send_header(header)
     }
 
-    /// Computes one assignment's payoffs straight into a loaned sample and sends it,
-    /// with heartbeats while it computes.
-    fn send_payoffs(
+    /// Computes one assignment's `rows × len` numbers straight into a loaned sample
+    /// with `compute` (which gets a heartbeat to call now and then) and sends it.
+    fn send_rows(
         &self,
-        task: &Task,
-        request: &RequestHeader,
-        thetas: &[f64],
-        scenarios: &ScenarioSet,
-        assignment: &crate::protocol::Assignment,
-        cache: &mut NoiseCache,
+        kind: ResultKind,
+        job: &Job<'_>,
+        rows: usize,
+        compute: impl FnOnce(&mut [f64], &mut dyn FnMut()) -> u64,
     ) -> Result<(), FarmError> {
-        let range = assignment.start as usize..assignment.end as usize;
-        let candidates = request.candidates as usize;
+        let len = (job.assignment.end - job.assignment.start) as usize;
         let mut sample = self
             .results
-            .loan_slice(candidates * range.len())
+            .loan_slice(rows * len)
             .map_err(|e| FarmError::ipc("loan a result sample", e))?;
         let started = Instant::now();
         let mut last_beat = started;
@@ -266,31 +355,43 @@ impl Outbox<'_> {
                 }
             }
         };
-        let steps = task.payoffs_reporting(
-            scenarios,
-            thetas,
-            range.clone(),
-            cache,
-            sample.payload_mut(),
-            &mut heartbeat,
-        );
+        let steps = compute(sample.payload_mut(), &mut heartbeat);
         if let Some(e) = beat_error {
             return Err(e);
         }
         *sample.user_header_mut() = ResultHeader {
-            request_id: request.request_id,
-            batch_id: request.batch_id,
-            start: assignment.start,
-            end: assignment.end,
-            candidates: request.candidates,
+            request_id: job.request.request_id,
+            batch_id: job.request.batch_id,
+            start: job.assignment.start,
+            end: job.assignment.end,
+            rows: rows as u64,
             steps,
             compute_nanos: started.elapsed().as_nanos() as u64,
-            ..self.header(ResultKind::Payoffs)
+            ..self.header(kind)
         };
         sample
             .send()
-            .map_err(|e| FarmError::ipc("send payoffs to the coordinator", e))?;
+            .map_err(|e| FarmError::ipc("send results to the coordinator", e))?;
         self.notify()
+    }
+
+    fn send_payoffs(&self, job: &Job<'_>, cache: &mut NoiseCache) -> Result<(), FarmError> {
+        let range = job.assignment.start as usize..job.assignment.end as usize;
+        let rows = job.request.candidates as usize;
+        self.send_rows(ResultKind::Payoffs, job, rows, |out, heartbeat| {
+            job.task
+                .payoffs_reporting(job.scenarios, job.thetas, range, cache, out, heartbeat)
+        })
+    }
+
+    fn send_statistics(&self, job: &Job<'_>) -> Result<(), FarmError> {
+        let range = job.assignment.start as usize..job.assignment.end as usize;
+        let rows = ObservationStatistics::rows(job.task.policy().input_dim());
+        self.send_rows(ResultKind::Statistics, job, rows, |out, heartbeat| {
+            job.task
+                .observation_statistics(job.scenarios, job.thetas, range, out, heartbeat);
+            0
+        })
     }
 }
 

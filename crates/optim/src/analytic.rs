@@ -19,7 +19,7 @@ fn maximize(
         &mut evaluate,
         None,
         budget,
-        &mut |_, _, _| {},
+        &mut |_, _, _| Ok(()),
     )
     .unwrap();
     state
@@ -173,6 +173,7 @@ fn a_run_resumed_from_a_json_checkpoint_ends_exactly_where_the_uninterrupted_one
             if checkpoint.is_none() && state.evaluations >= 1_000 {
                 checkpoint = Some(serde_json::to_string(&(o, state)).unwrap());
             }
+            Ok(())
         };
         let whole_stop = run(
             &mut whole,
@@ -192,7 +193,7 @@ fn a_run_resumed_from_a_json_checkpoint_ends_exactly_where_the_uninterrupted_one
             &mut evaluate,
             None,
             3_000,
-            &mut |_, _, _| {},
+            &mut |_, _, _| Ok(()),
         )
         .unwrap();
 
@@ -265,7 +266,7 @@ fn ars_v2_normalization_beats_v1_on_badly_scaled_inputs() {
             &mut evaluate,
             Some(&mut source),
             4_000,
-            &mut |_, _, _| {},
+            &mut |_, _, _| Ok(()),
         )
         .unwrap();
         final_values.push(state.best_value);

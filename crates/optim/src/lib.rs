@@ -20,7 +20,7 @@
 //!     Ok(flat.chunks(2).map(|x| -((x[0] - 1.0).powi(2) + (x[1] - 2.0).powi(2))).collect())
 //! };
 //! let mut state = RunState::new();
-//! run(&mut fd, &mut state, &mut f, None, 500, &mut |_, _, _| {}).unwrap();
+//! run(&mut fd, &mut state, &mut f, None, 500, &mut |_, _, _| Ok(())).unwrap();
 //! assert!((state.best[0] - 1.0).abs() < 1e-6 && (state.best[1] - 2.0).abs() < 1e-6);
 //! ```
 
@@ -90,9 +90,10 @@ pub struct InputStatistics {
     pub sum_squares: Vec<f64>,
 }
 
-/// Every optimizer as one type, serializable with its state (tagged by its name).
+/// Every optimizer as one type, serializable with its state (externally tagged by its
+/// name, so that binary formats such as bincode hold it too).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "optimizer", rename_all = "kebab-case")]
+#[serde(rename_all = "kebab-case")]
 pub enum AnyOptimizer {
     /// Finite differences.
     Fd(FiniteDifference),

@@ -1,6 +1,7 @@
 //! Serde for numbers that may be ±∞ or NaN (an optimizer is told −∞ for a failed
 //! candidate): finite numbers as JSON numbers, the others as "inf", "-inf", "NaN", so
-//! a checkpoint written as JSON reads back to the same bits.
+//! a checkpoint written as JSON reads back to the same bits. Binary formats (bincode)
+//! hold every f64 as its bits.
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
@@ -9,7 +10,7 @@ struct Out<'a>(&'a f64);
 impl Serialize for Out<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let x = *self.0;
-        if x.is_finite() {
+        if x.is_finite() || !s.is_human_readable() {
             s.serialize_f64(x)
         } else if x.is_nan() {
             s.serialize_str("NaN")
@@ -21,11 +22,30 @@ impl Serialize for Out<'_> {
     }
 }
 
-#[derive(Deserialize)]
-#[serde(untagged)]
 enum In {
     Number(f64),
     Text(String),
+}
+
+/// The human-readable forms: a JSON number or one of the three words.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum Readable {
+    Number(f64),
+    Text(String),
+}
+
+impl<'de> Deserialize<'de> for In {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<In, D::Error> {
+        if d.is_human_readable() {
+            Ok(match Readable::deserialize(d)? {
+                Readable::Number(x) => In::Number(x),
+                Readable::Text(t) => In::Text(t),
+            })
+        } else {
+            f64::deserialize(d).map(In::Number)
+        }
+    }
 }
 
 impl In {

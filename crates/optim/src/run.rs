@@ -70,7 +70,8 @@ pub type InputSource<'a, E> = dyn FnMut(&[f64]) -> Result<InputStatistics, E> + 
 
 /// Runs `optimizer` on `evaluate` (larger is better) from `state` until the budget of
 /// evaluations or convergence, calling `observe` after every batch with the state and
-/// the optimizer (to log, plot or checkpoint). A batch that would exceed the budget is
+/// the optimizer (to log, plot or checkpoint); an error from `observe` stops the run
+/// at once. A batch that would exceed the budget is
 /// not evaluated; one evaluation is kept for the optimizer's
 /// [recommendation](Optimizer::recommendation), scored last. Ties keep the earlier
 /// candidate, so the outcome is a function of the values alone, and resuming from a
@@ -81,7 +82,7 @@ pub fn run<O: Optimizer + ?Sized, E>(
     evaluate: &mut BatchObjective<'_, E>,
     inputs: Option<&mut InputSource<'_, E>>,
     budget: usize,
-    observe: &mut dyn FnMut(&Progress, &RunState, &O),
+    observe: &mut dyn FnMut(&Progress, &RunState, &O) -> Result<(), E>,
 ) -> Result<Stop, E> {
     let mut inputs = inputs;
     let reserve = usize::from(optimizer.recommendation().is_some());
@@ -108,7 +109,7 @@ pub fn run<O: Optimizer + ?Sized, E>(
             best_value: state.best_value,
             note: optimizer.note(),
         };
-        observe(&progress, state, optimizer);
+        observe(&progress, state, optimizer)?;
     };
     if let Some(theta) = optimizer.recommendation()
         && state.evaluations < budget
@@ -121,7 +122,7 @@ pub fn run<O: Optimizer + ?Sized, E>(
             best_value: state.best_value,
             note: "evaluated the recommendation".into(),
         };
-        observe(&progress, state, optimizer);
+        observe(&progress, state, optimizer)?;
     }
     Ok(stop)
 }

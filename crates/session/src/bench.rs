@@ -1,0 +1,237 @@
+//! `bench`: one workload on every backend, timed round by round, with the farm's
+//! overhead and its empty-batch round trip; every backend must give the same bits.
+
+use std::time::{Duration, Instant};
+
+use pegasus_core::{Evaluator, ScenarioSet, TaskSpec};
+use serde::Serialize;
+
+use crate::error::SessionError;
+use crate::objective::{BackendKind, BackendSpec, FarmSettings, build_evaluator};
+
+/// Noise kept between batches by every contender.
+const NOISE_BUDGET: usize = 512 << 20;
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    /// The workload: task and scenario count.
+    pub spec: TaskSpec,
+    /// The K candidates, flat.
+    pub thetas: Vec<f64>,
+    /// Farm worker counts to measure.
+    pub farm_workers: Vec<usize>,
+    /// The in-process thread count to compare with.
+    pub threads: usize,
+    /// Timed batches per backend.
+    pub repeats: usize,
+    /// Round trips timed for the empty-batch figure.
+    pub round_trips: usize,
+    /// How the farms run.
+    pub farm: FarmSettings,
+}
+
+/// One backend's figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct BackendFigures {
+    /// Backend name.
+    pub backend: &'static str,
+    /// Threads or processes.
+    pub workers: usize,
+    /// Steps per second (median batch).
+    pub steps_per_second: f64,
+    /// Against the serial backend.
+    pub speedup_over_serial: f64,
+    /// Against the threaded backend.
+    pub ratio_to_threads: f64,
+    /// Median batch time.
+    pub seconds_per_batch: f64,
+    /// Median wall time minus the longest compute (farm).
+    pub overhead_seconds: Option<f64>,
+    /// Every value equal to the serial backend's, bit for bit.
+    pub identical_to_serial: bool,
+}
+
+/// The median empty-batch round trip of a farm.
+#[derive(Clone, Debug, Serialize)]
+pub struct RoundTrip {
+    /// Worker processes.
+    pub workers: usize,
+    /// The spin before blocking, in µs.
+    pub spin_us: u64,
+    /// Median µs, spinning first.
+    pub median_us: f64,
+    /// Median µs, blocking at once.
+    pub no_spin_median_us: f64,
+}
+
+/// All the figures of a run.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    /// Steps one batch simulates.
+    pub steps_per_batch: u64,
+    /// One row per backend.
+    pub results: Vec<BackendFigures>,
+    /// The farm's round trips.
+    pub empty_batch_round_trip: Vec<RoundTrip>,
+}
+
+/// A backend under measurement.
+struct Contender {
+    evaluator: Box<dyn Evaluator>,
+    times: Vec<f64>,
+    overheads: Vec<f64>,
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
+}
+
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+fn backend(kind: BackendKind, workers: usize, farm: &FarmSettings) -> BackendSpec {
+    BackendSpec {
+        kind,
+        workers,
+        noise_memory: NOISE_BUDGET,
+        farm: farm.clone(),
+    }
+}
+
+/// Measures serial, threads and each farm size on the same batch, round by round (so
+/// that drift of the machine's speed hits all of them alike), after a warm-up batch
+/// each; refuses to report if any backend's values differ from serial's.
+pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
+    let spec = &config.spec;
+    let scenarios = spec.scenarios;
+    let mut specs = vec![
+        backend(BackendKind::Inproc, 1, &config.farm),
+        backend(BackendKind::Inproc, config.threads, &config.farm),
+    ];
+    specs.extend(
+        config
+            .farm_workers
+            .iter()
+            .map(|&w| backend(BackendKind::Farm, w, &config.farm)),
+    );
+    let mut contenders = specs
+        .iter()
+        .map(|b| {
+            Ok(Contender {
+                evaluator: build_evaluator(spec, b)?,
+                times: Vec::new(),
+                overheads: Vec::new(),
+            })
+        })
+        .collect::<Result<Vec<_>, SessionError>>()?;
+
+    let warm = contenders[0]
+        .evaluator
+        .evaluate(&scenarios, &config.thetas)?;
+    let reference = warm.values().map_err(SessionError::Undefined)?.to_vec();
+    let steps_per_batch = warm.steps();
+    let mut identical = vec![true; contenders.len()];
+    for (c, contender) in contenders.iter_mut().enumerate().skip(1) {
+        let values = contender.evaluator.evaluate(&scenarios, &config.thetas)?;
+        identical[c] &= values.values().is_ok_and(|v| same_bits(v, &reference));
+    }
+    for _ in 0..config.repeats {
+        for (c, contender) in contenders.iter_mut().enumerate() {
+            let started = Instant::now();
+            let evaluation = contender.evaluator.evaluate(&scenarios, &config.thetas)?;
+            contender.times.push(started.elapsed().as_secs_f64());
+            identical[c] &= evaluation.values().is_ok_and(|v| same_bits(v, &reference));
+            if let Some(timing) = contender.evaluator.last_timing() {
+                let overhead = timing.wall.saturating_sub(timing.compute);
+                contender.overheads.push(overhead.as_secs_f64());
+            }
+        }
+    }
+    if identical.iter().any(|same| !same) {
+        return Err(SessionError::setting(
+            "bench",
+            "found a backend that gave other values than the serial one: the invariant is broken",
+        ));
+    }
+    let mut rows: Vec<BackendFigures> = contenders
+        .iter_mut()
+        .map(|c| {
+            let info = c.evaluator.backend();
+            let seconds = median(&mut c.times);
+            BackendFigures {
+                backend: info.name,
+                workers: info.workers,
+                steps_per_second: steps_per_batch as f64 / seconds,
+                speedup_over_serial: 0.0,
+                ratio_to_threads: 0.0,
+                seconds_per_batch: seconds,
+                overhead_seconds: (!c.overheads.is_empty()).then(|| median(&mut c.overheads)),
+                identical_to_serial: true,
+            }
+        })
+        .collect();
+    drop(contenders);
+    let (serial, threads) = (rows[0].steps_per_second, rows[1].steps_per_second);
+    for row in &mut rows {
+        row.speedup_over_serial = row.steps_per_second / serial;
+        row.ratio_to_threads = row.steps_per_second / threads;
+    }
+
+    let one_step = TaskSpec {
+        horizon: 1,
+        ..spec.clone()
+    };
+    let spin_us = u64::try_from(config.farm.spin.as_micros()).unwrap_or(u64::MAX);
+    let mut trips = Vec::new();
+    for workers in [1, 2] {
+        let median_us = round_trip(&one_step, workers, &config.farm, config.round_trips)?;
+        let blocking = FarmSettings {
+            spin: Duration::ZERO,
+            ..config.farm.clone()
+        };
+        let no_spin_median_us = round_trip(&one_step, workers, &blocking, config.round_trips)?;
+        trips.push(RoundTrip {
+            workers,
+            spin_us,
+            median_us,
+            no_spin_median_us,
+        });
+    }
+    Ok(BenchReport {
+        steps_per_batch,
+        results: rows,
+        empty_batch_round_trip: trips,
+    })
+}
+
+/// Median µs of `n` round trips of a batch that computes nothing worth timing: one
+/// candidate, one scenario per worker, one step.
+fn round_trip(
+    spec: &TaskSpec,
+    workers: usize,
+    farm: &FarmSettings,
+    n: usize,
+) -> Result<f64, SessionError> {
+    let spec = TaskSpec {
+        scenarios: ScenarioSet::training(1, workers),
+        ..spec.clone()
+    };
+    let mut evaluator = build_evaluator(
+        &spec,
+        &BackendSpec {
+            noise_memory: 0,
+            ..backend(BackendKind::Farm, workers, farm)
+        },
+    )?;
+    let theta = vec![0.0; evaluator.task().dim()];
+    let mut times = Vec::with_capacity(n);
+    for _ in 0..n {
+        let started = Instant::now();
+        evaluator.evaluate(&spec.scenarios, &theta)?;
+        times.push(started.elapsed().as_secs_f64() * 1e6);
+    }
+    Ok(median(&mut times))
+}

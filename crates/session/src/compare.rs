@@ -1,0 +1,100 @@
+//! `compare`: several optimizers on one objective and one rollout budget.
+
+use std::time::Instant;
+
+use pegasus_core::{PolicyFile, ScenarioSet, TaskSpec};
+use pegasus_optim::RunState;
+use serde::Serialize;
+
+use crate::error::SessionError;
+use crate::objective::{BackendSpec, build_evaluator};
+use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
+use crate::reinforce::reinforce;
+use crate::run::{optimize, report};
+
+/// One optimizer's line of the table.
+#[derive(Clone, Debug, Serialize)]
+pub struct CompareRow {
+    /// The optimizer.
+    pub optimizer: OptimizerName,
+    /// Rollouts spent.
+    pub rollouts: usize,
+    /// Evaluations (reinforce: episodes).
+    pub evaluations: usize,
+    /// V̂ on the training scenarios.
+    pub objective: f64,
+    /// V̂ on the held-out scenarios.
+    pub heldout_objective: f64,
+    /// Its standard error.
+    pub heldout_standard_error: Option<f64>,
+    /// Wall time, optimization and report.
+    pub seconds: f64,
+    /// Why it ended.
+    pub stop: String,
+    /// The policy it found.
+    pub policy: PolicyFile,
+}
+
+/// Runs each of `optimizers` from a zero θ with `rollouts` rollouts (PEGASUS ones:
+/// `rollouts / m` evaluations), and reports each on `heldout` held-out scenarios.
+pub fn compare(
+    spec: &TaskSpec,
+    backend: &BackendSpec,
+    optimizers: &[OptimizerName],
+    settings: &Hyperparameters,
+    rollouts: usize,
+    heldout: usize,
+) -> Result<Vec<CompareRow>, SessionError> {
+    let training = spec.scenarios;
+    let m = training.count;
+    let heldout = ScenarioSet::heldout(training.seed, heldout);
+    if rollouts < m && optimizers.iter().any(|o| *o != OptimizerName::Reinforce) {
+        return Err(SessionError::setting(
+            "--rollouts",
+            format!("{rollouts} is less than one evaluation ({m} scenarios)"),
+        ));
+    }
+    let mut evaluator = build_evaluator(spec, backend)?;
+    let class = evaluator.task().policy().clone();
+    let start = vec![0.0; class.param_count()];
+    let mut rows = Vec::with_capacity(optimizers.len());
+    for &which in optimizers {
+        let started = Instant::now();
+        let trained = if which == OptimizerName::Reinforce {
+            reinforce(spec, &start, settings, rollouts, training.seed, None)?
+        } else {
+            let budget = rollouts / m;
+            let optimizer = build_optimizer(
+                which,
+                settings,
+                start.clone(),
+                &class,
+                budget,
+                training.seed,
+            )?;
+            let state = RunState::new();
+            optimize(
+                evaluator.as_mut(),
+                &training,
+                optimizer,
+                state,
+                0,
+                budget,
+                None,
+            )?
+        };
+        let report = report(evaluator.as_mut(), &training, &heldout, &trained.theta)?;
+        rows.push(CompareRow {
+            optimizer: which,
+            rollouts: trained.rollouts,
+            evaluations: trained.evaluations,
+            objective: report.objective,
+            heldout_objective: report.heldout_objective,
+            heldout_standard_error: report.heldout_standard_error,
+            seconds: started.elapsed().as_secs_f64(),
+            stop: trained.stop,
+            policy: trained.class.to_file(&trained.theta, &spec.env),
+        });
+    }
+    Ok(rows)
+}

@@ -1,0 +1,126 @@
+//! What can go wrong in a session, each naming the input, file or flag involved.
+
+use std::path::{Path, PathBuf};
+
+use pegasus_core::{EvalError, Fault};
+
+use crate::checkpoint::CheckpointError;
+
+/// A session failure.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SessionError {
+    /// A file could not be read, written or created.
+    #[error("cannot {action} {}: {source}", path.display())]
+    Io {
+        /// What was being done (`read`, `write`, `create`).
+        action: &'static str,
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A file the user named could not be read.
+    #[error("cannot read {what} {}: {source}", path.display())]
+    Read {
+        /// What the file should hold (`policy file`, `environment config`).
+        what: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A JSON file is malformed.
+    #[error("{what} {} is malformed: {source}", path.display())]
+    Malformed {
+        /// What the file should hold (`policy file`, `environment config`).
+        what: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// serde's description, naming the field and position.
+        source: serde_json::Error,
+    },
+    /// A setting outside its range.
+    #[error("{setting} {problem}")]
+    Setting {
+        /// The setting, as the command line spells it (`--step`).
+        setting: &'static str,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A policy file that does not fit the task.
+    #[error("policy file {}: {problem}", path.display())]
+    Policy {
+        /// The file.
+        path: PathBuf,
+        /// What does not fit.
+        problem: String,
+    },
+    /// The environment, its config or the task could not be built.
+    #[error(transparent)]
+    Env(#[from] pegasus_envs::EnvError),
+    /// The farm could not start.
+    #[error("cannot start the farm: {0}")]
+    Farm(#[from] pegasus_farm::FarmError),
+    /// A batch could not be evaluated.
+    #[error(transparent)]
+    Eval(#[from] EvalError),
+    /// A policy's objective is undefined.
+    #[error("{0}: the objective is undefined")]
+    Undefined(Fault),
+    /// Every candidate of the run had a non-finite payoff.
+    #[error("every candidate had a non-finite payoff (first: {0})")]
+    AllFaulted(Fault),
+    /// The budget does not cover one batch.
+    #[error("--budget {budget} is smaller than the optimizer's first batch")]
+    BudgetTooSmall {
+        /// The budget.
+        budget: usize,
+    },
+    /// The same θ gave two objectives: a defect, not a user error.
+    #[error("internal error: the objective is not deterministic ({first} then {second})")]
+    NotDeterministic {
+        /// The first value.
+        first: f64,
+        /// The second.
+        second: f64,
+    },
+    /// A checkpoint could not be used.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+}
+
+impl SessionError {
+    /// An I/O failure on `path`.
+    pub(crate) fn io(
+        action: &'static str,
+        path: &Path,
+    ) -> impl FnOnce(std::io::Error) -> SessionError {
+        let path = path.to_path_buf();
+        move |source| SessionError::Io {
+            action,
+            path,
+            source,
+        }
+    }
+
+    /// A setting outside its range.
+    pub(crate) fn setting(setting: &'static str, problem: impl Into<String>) -> SessionError {
+        SessionError::Setting {
+            setting,
+            problem: problem.into(),
+        }
+    }
+}
+
+/// `value` if it is a positive finite number, else an error naming `setting`.
+pub(crate) fn positive(setting: &'static str, value: f64) -> Result<f64, SessionError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(SessionError::setting(
+            setting,
+            format!("must be a positive number, not {value}"),
+        ))
+    }
+}

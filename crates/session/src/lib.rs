@@ -1,0 +1,65 @@
+//! The session: everything a command does around an optimizer, above the evaluator
+//! backends and below the command line.
+//!
+//! - [`build_evaluator`]: the one builder of the objective, a [`TaskSpec`] and a
+//!   [`BackendSpec`] in, an [`Evaluator`] out, for every command.
+//! - [`train`]: a run in a run directory: `task.json`, `history.jsonl`, a binary
+//!   [`Checkpoint`] after every batch, resume, `policy.json`, `summary.json`.
+//! - [`optimize`]: the one run loop (ask → evaluate → tell → record → checkpoint →
+//!   stop?), shared by [`train`] and [`compare`]; [`reinforce`], the stochastic
+//!   baseline's episode loop.
+//! - [`evaluate_policy`], [`bench`] and [`landscape`] for the other commands.
+//!
+//! ```no_run
+//! use pegasus_core::{PolicyKind, PolicySpec, ScenarioSet, TaskSpec};
+//! use pegasus_session::{BackendKind, BackendSpec, FarmSettings, build_evaluator};
+//!
+//! let spec = TaskSpec {
+//!     env: "cartpole".into(),
+//!     env_config: None,
+//!     policy: PolicySpec { kind: PolicyKind::Linear, bias: true },
+//!     horizon: 500,
+//!     discount: 1.0,
+//!     scenarios: ScenarioSet::training(1, 64),
+//! };
+//! let backend = BackendSpec {
+//!     kind: BackendKind::Farm,
+//!     workers: 2,
+//!     noise_memory: 64 << 20,
+//!     farm: FarmSettings::new("target/release/pegasus".into()),
+//! };
+//! let mut evaluator = build_evaluator(&spec, &backend)?;
+//! let theta = vec![0.0; evaluator.task().dim()];
+//! let v = evaluator.evaluate(&spec.scenarios, &theta)?.values().map(|v| v[0]);
+//! # Ok::<(), pegasus_session::SessionError>(())
+//! ```
+
+#![deny(missing_docs)]
+
+mod bench;
+mod checkpoint;
+mod compare;
+mod error;
+mod eval;
+mod landscape;
+mod objective;
+mod optimizer;
+mod reinforce;
+mod run;
+mod train;
+
+pub use bench::{BackendFigures, BenchConfig, BenchReport, RoundTrip, bench};
+pub use checkpoint::{Checkpoint, CheckpointError, FORMAT_VERSION, MAGIC};
+pub use compare::{CompareRow, compare};
+pub use error::SessionError;
+pub use eval::{EpisodeReport, EvalReport, evaluate_policy};
+pub use landscape::{Landscape, landscape};
+pub use objective::{
+    BackendKind, BackendSpec, FarmSettings, build_evaluator, build_task, policy_from_file,
+    read_json,
+};
+pub use optimizer::{Hyperparameters, OptimizerName, build_optimizer};
+pub use pegasus_core::{Evaluator, TaskSpec};
+pub use reinforce::{reinforce, stochastic_kind};
+pub use run::{Report, RunDir, Trained, optimize, report, write_atomically};
+pub use train::{TrainConfig, TrainSummary, run_identity, train};

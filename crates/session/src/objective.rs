@@ -1,0 +1,156 @@
+//! The one builder of the objective, for every command: a task spec and a backend
+//! choice in, the task and its evaluator out.
+
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::time::Duration;
+
+use pegasus_core::{Environment, Evaluator, PolicyFile, PolicySpec, Task, TaskSpec};
+use pegasus_farm::{Farm, FarmOptions, InProcess};
+
+use crate::error::SessionError;
+
+/// Where the rollouts run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendKind {
+    /// In this process, on threads.
+    Inproc,
+    /// On worker processes, through iceoryx2 shared memory.
+    Farm,
+}
+
+impl BackendKind {
+    /// Every backend, by its command-line name.
+    pub const NAMES: [&str; 2] = ["inproc", "farm"];
+}
+
+impl FromStr for BackendKind {
+    type Err = String;
+    fn from_str(text: &str) -> Result<BackendKind, String> {
+        match text {
+            "inproc" => Ok(BackendKind::Inproc),
+            "farm" => Ok(BackendKind::Farm),
+            other => Err(format!("unknown backend `{other}`")),
+        }
+    }
+}
+
+/// How a farm treats its workers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FarmSettings {
+    /// The executable a worker runs (`pegasus`, started as `pegasus worker …`).
+    pub program: PathBuf,
+    /// How long a busy worker may stay silent before it is replaced.
+    pub stall_timeout: Duration,
+    /// How long to busy-poll for an answer before blocking.
+    pub spin: Duration,
+}
+
+impl FarmSettings {
+    /// Defaults (2 s, 50 µs) for workers of `program`.
+    pub fn new(program: PathBuf) -> FarmSettings {
+        FarmSettings {
+            program,
+            stall_timeout: Duration::from_secs(2),
+            spin: Duration::from_micros(50),
+        }
+    }
+}
+
+/// A backend choice.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BackendSpec {
+    /// Which backend.
+    pub kind: BackendKind,
+    /// Threads (inproc) or worker processes (farm).
+    pub workers: usize,
+    /// Bytes of scenario noise kept between batches, in all.
+    pub noise_memory: usize,
+    /// The farm's settings (unused in process).
+    pub farm: FarmSettings,
+}
+
+/// The evaluator of `backend` for the task of `spec` (built here once, through the
+/// environment registry, as every worker builds it).
+pub fn build_evaluator(
+    spec: &TaskSpec,
+    backend: &BackendSpec,
+) -> Result<Box<dyn Evaluator>, SessionError> {
+    Ok(match backend.kind {
+        BackendKind::Inproc => {
+            let task = pegasus_envs::build_task(spec)?;
+            Box::new(InProcess::new(task, backend.workers, backend.noise_memory))
+        }
+        BackendKind::Farm => {
+            let options = FarmOptions {
+                noise_budget: backend.noise_memory,
+                spin: backend.farm.spin,
+                stall_timeout: backend.farm.stall_timeout,
+                ..FarmOptions::new(
+                    backend.workers,
+                    backend.farm.program.clone(),
+                    vec!["worker".into()],
+                )
+            };
+            Box::new(Farm::start(spec, options)?)
+        }
+    })
+}
+
+/// The task of `spec`, in process.
+pub fn build_task(spec: &TaskSpec) -> Result<Task, SessionError> {
+    Ok(pegasus_envs::build_task(spec)?)
+}
+
+/// Reads and parses a JSON file, naming it in every error.
+pub fn read_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    what: &'static str,
+) -> Result<T, SessionError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SessionError::Read {
+        what,
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| SessionError::Malformed {
+        what,
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// The policy class and θ a policy file describes for `env`, checked against it.
+pub fn policy_from_file(
+    path: &Path,
+    env: &dyn Environment,
+) -> Result<(PolicySpec, Vec<f64>), SessionError> {
+    let file: PolicyFile = read_json(path, "policy file")?;
+    let sim = env.simulator();
+    let refuse = |problem: String| SessionError::Policy {
+        path: path.to_path_buf(),
+        problem,
+    };
+    if let Some(trained_on) = &file.env
+        && trained_on != sim.id()
+    {
+        return Err(refuse(format!(
+            "was made for env `{trained_on}`, not `{}`",
+            sim.id()
+        )));
+    }
+    let class = pegasus_core::PolicyClass::new(
+        file.kind,
+        sim.observation_dim(),
+        sim.action_space(),
+        file.bias.is_some(),
+    )
+    .map_err(|e| refuse(e.to_string()))?;
+    let theta = class
+        .params_from_file(&file)
+        .map_err(|e| refuse(e.to_string()))?;
+    let spec = PolicySpec {
+        kind: class.kind(),
+        bias: class.has_bias(),
+    };
+    Ok((spec, theta))
+}

@@ -1,0 +1,255 @@
+//! Which optimizer, with which hyperparameters: a serde value (part of a run's
+//! identity), validated and turned into a ready optimizer here.
+
+use std::str::FromStr;
+
+use pegasus_core::PolicyClass;
+use pegasus_optim::{
+    AnyOptimizer, Ars, ArsConfig, CmaEs, CmaEsConfig, FiniteDifference, FiniteDifferenceConfig,
+    LinearShape, NelderMead, NelderMeadConfig, RandomSearch, RandomSearchConfig, Scheme, Spsa,
+    SpsaConfig,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{SessionError, positive};
+
+/// The optimizers a run can use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OptimizerName {
+    /// Finite-difference gradient ascent (BFGS directions) with a batched line search.
+    Fd,
+    /// Nelder–Mead simplex search, batched, with restarts.
+    NelderMead,
+    /// CMA-ES with Hansen's default constants.
+    Cmaes,
+    /// Augmented Random Search (V1; V2 with `ars_v2`).
+    Ars,
+    /// Simultaneous perturbation stochastic approximation.
+    Spsa,
+    /// Random search around the best point: the floor.
+    RandomSearch,
+    /// REINFORCE on fresh random numbers every episode (the stochastic baseline).
+    Reinforce,
+}
+
+impl OptimizerName {
+    /// Every optimizer, in the order `compare` runs them.
+    pub const ALL: [OptimizerName; 7] = [
+        OptimizerName::Fd,
+        OptimizerName::NelderMead,
+        OptimizerName::Cmaes,
+        OptimizerName::Ars,
+        OptimizerName::Spsa,
+        OptimizerName::RandomSearch,
+        OptimizerName::Reinforce,
+    ];
+
+    /// The name on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            OptimizerName::Fd => "fd",
+            OptimizerName::NelderMead => "nelder-mead",
+            OptimizerName::Cmaes => "cmaes",
+            OptimizerName::Ars => "ars",
+            OptimizerName::Spsa => "spsa",
+            OptimizerName::RandomSearch => "random-search",
+            OptimizerName::Reinforce => "reinforce",
+        }
+    }
+
+    /// One line saying what it is, for help texts.
+    pub fn summary(self) -> &'static str {
+        match self {
+            OptimizerName::Fd => "finite-difference ascent with BFGS directions and a line search",
+            OptimizerName::NelderMead => "Nelder–Mead simplex search, batched, with restarts",
+            OptimizerName::Cmaes => "CMA-ES with Hansen's default constants",
+            OptimizerName::Ars => "Augmented Random Search (V1; V2 with --ars-v2)",
+            OptimizerName::Spsa => "simultaneous perturbation stochastic approximation",
+            OptimizerName::RandomSearch => "random search around the best point: the floor",
+            OptimizerName::Reinforce => "REINFORCE on fresh random numbers (the baseline)",
+        }
+    }
+}
+
+impl std::fmt::Display for OptimizerName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for OptimizerName {
+    type Err = String;
+    fn from_str(text: &str) -> Result<OptimizerName, String> {
+        OptimizerName::ALL
+            .into_iter()
+            .find(|o| o.name() == text)
+            .ok_or_else(|| format!("unknown optimizer `{text}`"))
+    }
+}
+
+/// Hyperparameters; each applies to the optimizer its name starts with. The defaults
+/// are the command line's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Hyperparameters {
+    /// Initial step: fd's first step, nelder-mead's simplex edge, cmaes's σ₀, ars's and
+    /// random-search's exploration σ, spsa's perturbation c.
+    pub step: f64,
+    /// fd: relative difference step h.
+    pub fd_step: f64,
+    /// fd: forward differences instead of central.
+    pub fd_forward: bool,
+    /// fd: plain gradient ascent instead of BFGS directions.
+    pub fd_steepest: bool,
+    /// nelder-mead: Gao & Han's adaptive coefficients.
+    pub nm_adaptive: bool,
+    /// nelder-mead: restarts after the simplex collapses.
+    pub nm_restarts: usize,
+    /// cmaes: population λ (default 4 + ⌊3 ln n⌋).
+    pub cmaes_population: Option<usize>,
+    /// ars: step size α (default half of `step`).
+    pub ars_step_size: Option<f64>,
+    /// ars: directions N per iteration.
+    pub ars_directions: usize,
+    /// ars: top directions b kept.
+    pub ars_top: usize,
+    /// ars: V2, normalize the inputs by their running statistics.
+    pub ars_v2: bool,
+    /// spsa: how far the first step moves the largest parameter (default `step`).
+    pub spsa_initial_step: Option<f64>,
+    /// reinforce: Adam's learning rate.
+    pub learning_rate: f64,
+    /// reinforce: episodes per update.
+    pub reinforce_batch: usize,
+    /// reinforce (gaussian policies): initial action standard deviation.
+    pub reinforce_std: f64,
+}
+
+impl Default for Hyperparameters {
+    fn default() -> Hyperparameters {
+        Hyperparameters {
+            step: 1.0,
+            fd_step: 0.01,
+            fd_forward: false,
+            fd_steepest: false,
+            nm_adaptive: false,
+            nm_restarts: 3,
+            cmaes_population: None,
+            ars_step_size: None,
+            ars_directions: 8,
+            ars_top: 4,
+            ars_v2: false,
+            spsa_initial_step: None,
+            learning_rate: 0.05,
+            reinforce_batch: 16,
+            reinforce_std: 0.5,
+        }
+    }
+}
+
+/// The PEGASUS optimizer `which` with `settings`, from `start`, for policies of
+/// `class`, with its random stream seeded by `seed`. (REINFORCE is not one: see
+/// [`crate::reinforce`].)
+pub fn build_optimizer(
+    which: OptimizerName,
+    settings: &Hyperparameters,
+    start: Vec<f64>,
+    class: &PolicyClass,
+    budget: usize,
+    seed: u64,
+) -> Result<AnyOptimizer, SessionError> {
+    let step = positive("--step", settings.step)?;
+    Ok(match which {
+        OptimizerName::Fd => AnyOptimizer::Fd(FiniteDifference::new(
+            start,
+            FiniteDifferenceConfig {
+                scheme: if settings.fd_forward {
+                    Scheme::Forward
+                } else {
+                    Scheme::Central
+                },
+                rel_step: positive("--fd-step", settings.fd_step)?,
+                initial_step: step,
+                quasi_newton: !settings.fd_steepest,
+                ..FiniteDifferenceConfig::default()
+            },
+        )),
+        OptimizerName::NelderMead => AnyOptimizer::NelderMead(NelderMead::new(
+            start,
+            NelderMeadConfig {
+                initial_step: step,
+                adaptive: settings.nm_adaptive,
+                restarts: settings.nm_restarts,
+                ..NelderMeadConfig::default()
+            },
+        )),
+        OptimizerName::Cmaes => AnyOptimizer::Cmaes(CmaEs::new(
+            start,
+            CmaEsConfig {
+                sigma: step,
+                population: settings.cmaes_population,
+                seed,
+                ..CmaEsConfig::default()
+            },
+        )),
+        OptimizerName::Ars => {
+            let normalize = settings.ars_v2.then(|| LinearShape {
+                inputs: class.input_dim(),
+                outputs: class.output_dim(),
+                bias: class.has_bias(),
+            });
+            if settings.ars_top == 0 || settings.ars_top > settings.ars_directions {
+                return Err(SessionError::setting(
+                    "--ars-top",
+                    format!(
+                        "must lie in 1..={} (--ars-directions), not {}",
+                        settings.ars_directions, settings.ars_top
+                    ),
+                ));
+            }
+            AnyOptimizer::Ars(Ars::new(
+                start,
+                ArsConfig {
+                    step_size: positive(
+                        "--ars-step-size",
+                        settings.ars_step_size.unwrap_or(step / 2.0),
+                    )?,
+                    exploration: step,
+                    directions: settings.ars_directions,
+                    top: settings.ars_top,
+                    normalize,
+                    seed,
+                },
+            ))
+        }
+        OptimizerName::Spsa => AnyOptimizer::Spsa(Spsa::new(
+            start,
+            SpsaConfig {
+                perturbation: step,
+                initial_step: positive(
+                    "--spsa-initial-step",
+                    settings.spsa_initial_step.unwrap_or(step),
+                )?,
+                // Spall: about a tenth of the iterations (two evaluations each).
+                stability: (budget as f64 / 20.0).max(1.0),
+                seed,
+                ..SpsaConfig::default()
+            },
+        )),
+        OptimizerName::RandomSearch => AnyOptimizer::RandomSearch(RandomSearch::new(
+            start,
+            RandomSearchConfig {
+                sigma: step,
+                seed,
+                ..RandomSearchConfig::default()
+            },
+        )),
+        OptimizerName::Reinforce => {
+            return Err(SessionError::setting(
+                "--optimizer",
+                "reinforce is not a PEGASUS optimizer",
+            ));
+        }
+    })
+}

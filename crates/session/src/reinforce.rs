@@ -1,0 +1,123 @@
+//! REINFORCE's episode loop, the stochastic baseline: fresh random numbers for every
+//! episode (no fixed scenarios), in process.
+
+use std::time::Instant;
+
+use pegasus_core::{ActionSpace, PolicyClass, PolicyKind, PolicySpec, ScenarioSet, TaskSpec};
+use pegasus_optim::{Reinforce, ReinforceConfig};
+use serde_json::json;
+
+use crate::error::{SessionError, positive};
+use crate::optimizer::Hyperparameters;
+use crate::run::{RunDir, Trained};
+
+/// The stochastic policy kind REINFORCE trains for the actions of `linear`.
+pub fn stochastic_kind(linear: &PolicyClass) -> PolicyKind {
+    match linear.action_space() {
+        ActionSpace::Discrete(2) => PolicyKind::Logistic,
+        ActionSpace::Discrete(_) => PolicyKind::Softmax,
+        ActionSpace::Continuous { .. } => PolicyKind::Gaussian,
+    }
+}
+
+/// REINFORCE on fresh random numbers for every episode, `budget` episodes in all,
+/// from the linear policy `start` of the task of `spec`. The result is the
+/// deterministic mean policy (`linear`: the stochastic policy without its noise), to
+/// be reported like every other optimizer's.
+pub fn reinforce(
+    spec: &TaskSpec,
+    start: &[f64],
+    settings: &Hyperparameters,
+    budget: usize,
+    seed: u64,
+    mut run_dir: Option<&mut RunDir>,
+) -> Result<Trained, SessionError> {
+    let started = Instant::now();
+    if spec.policy.kind != PolicyKind::Linear {
+        return Err(SessionError::setting(
+            "--optimizer",
+            "reinforce trains the stochastic class for the actions itself: start it from a linear policy",
+        ));
+    }
+    let linear = pegasus_envs::build_task(spec)?.policy().clone();
+    let stochastic_spec = TaskSpec {
+        policy: PolicySpec {
+            kind: stochastic_kind(&linear),
+            bias: spec.policy.bias,
+        },
+        ..spec.clone()
+    };
+    let task = pegasus_envs::build_task(&stochastic_spec)?;
+    let stochastic = task.policy().clone();
+    let mut theta0 = start.to_vec();
+    if stochastic.kind() == PolicyKind::Gaussian {
+        let log_std = positive("--reinforce-std", settings.reinforce_std)?.ln();
+        theta0.extend(std::iter::repeat_n(log_std, stochastic.output_dim()));
+    }
+    let config = ReinforceConfig {
+        learning_rate: positive("--learning-rate", settings.learning_rate)?,
+        batch: settings.reinforce_batch,
+    };
+    let batch = config.batch;
+    let mut learner = Reinforce::new(theta0, config);
+    // Fresh numbers: a key of their own, a new scenario index for every episode.
+    let fresh = ScenarioSet::training(seed ^ 0x7265_696e_666f_7263, budget.max(1));
+    let mut episodes = 0;
+    let mut updates = 0;
+    while batch > 0 && episodes + batch <= budget {
+        let range = episodes..episodes + batch;
+        let mut returns = vec![0.0; batch];
+        let mut scores = vec![vec![0.0; stochastic.param_count()]; batch];
+        let theta = learner.theta().to_vec();
+        task.episodes(
+            &fresh,
+            &theta,
+            range.clone(),
+            &mut |j, step| {
+                stochastic.add_log_prob_gradient(&theta, step, &mut scores[j - range.start])
+            },
+            &mut |j, episode| returns[j - range.start] = episode.payoff,
+        );
+        if returns.iter().any(|r| !r.is_finite()) {
+            return Err(SessionError::setting(
+                "--optimizer",
+                "reinforce: an episode returned a non-finite payoff",
+            ));
+        }
+        let update = learner.update(&returns, &scores);
+        episodes += batch;
+        updates += 1;
+        if let Some(dir) = run_dir.as_deref_mut() {
+            dir.append(&json!({
+                "iteration": updates,
+                "episodes": episodes,
+                "mean_return": update.mean_return,
+                "gradient_norm": update.gradient_norm,
+                "seconds": started.elapsed().as_secs_f64(),
+            }))?;
+            if dir.progress() {
+                eprintln!(
+                    "update {updates:>5}  episodes {episodes:>7}  mean return {:<24}",
+                    update.mean_return
+                );
+            }
+        }
+    }
+    if updates == 0 {
+        return Err(SessionError::setting(
+            "--budget",
+            format!("{budget} episodes is smaller than one batch of {batch}"),
+        ));
+    }
+    Ok(Trained {
+        theta: learner.theta()[..linear.param_count()].to_vec(),
+        class: linear,
+        evaluations: episodes,
+        rollouts: episodes,
+        iterations: updates,
+        stop: "episode budget reached".into(),
+        seconds: started.elapsed().as_secs_f64(),
+        faulted: 0,
+        best_value: None,
+    })
+}

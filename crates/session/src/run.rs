@@ -1,0 +1,299 @@
+//! The one run loop around a PEGASUS optimizer: ask → evaluate → tell → record →
+//! checkpoint → stop?, with the run directory it records into.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use pegasus_core::{Evaluator, Fault, PolicyClass, ScenarioSet};
+use pegasus_optim::{AnyOptimizer, InputStatistics, Progress, RunState, Stop};
+use serde_json::json;
+
+use crate::checkpoint::Checkpoint;
+use crate::error::SessionError;
+
+/// What a training run produced.
+#[derive(Clone, Debug)]
+pub struct Trained {
+    /// The best parameters found, for `class`.
+    pub theta: Vec<f64>,
+    /// Their policy class (the deterministic mean policy for reinforce).
+    pub class: PolicyClass,
+    /// Objective evaluations (reinforce: episodes).
+    pub evaluations: usize,
+    /// Rollouts spent.
+    pub rollouts: usize,
+    /// Batches (reinforce: updates).
+    pub iterations: usize,
+    /// Why it ended.
+    pub stop: String,
+    /// Wall time.
+    pub seconds: f64,
+    /// Candidates with a non-finite payoff.
+    pub faulted: usize,
+    /// V̂ of `theta` as the run evaluated it (PEGASUS runs; reinforce never does).
+    pub best_value: Option<f64>,
+}
+
+/// A run directory's history and checkpoint, written after every batch.
+pub struct RunDir {
+    history_path: PathBuf,
+    history: BufWriter<File>,
+    checkpoint: PathBuf,
+    identity: String,
+    progress: bool,
+}
+
+/// The number as JSON, or null when it is not finite.
+pub(crate) fn finite(x: f64) -> serde_json::Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so a run killed
+/// mid-write leaves the previous file intact; a failed write leaves no temporary.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SessionError> {
+    let mut temporary = path.as_os_str().to_owned();
+    temporary.push(".partial");
+    let temporary = PathBuf::from(temporary);
+    let written = std::fs::write(&temporary, bytes)
+        .map_err(SessionError::io("write", &temporary))
+        .and_then(|()| {
+            std::fs::rename(&temporary, path).map_err(SessionError::io("replace", path))
+        });
+    if written.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    written
+}
+
+impl RunDir {
+    /// The history file name in a run directory.
+    pub const HISTORY: &str = "history.jsonl";
+    /// The checkpoint file name in a run directory.
+    pub const CHECKPOINT: &str = "checkpoint.bin";
+
+    /// Opens the history of the run in `dir` for `identity`: a new one, or (resuming
+    /// after `kept` batches) the old one cut back to those batches, so that history and
+    /// checkpoint agree.
+    pub fn open(
+        dir: &Path,
+        identity: String,
+        resume_after: Option<usize>,
+        progress: bool,
+    ) -> Result<RunDir, SessionError> {
+        let history_path = dir.join(Self::HISTORY);
+        let kept = match resume_after {
+            Some(iterations) => history_prefix(&history_path, iterations)?,
+            None => String::new(),
+        };
+        let mut file = OpenOptions::new()
+            .create(true)
+            .write(true)
+            .truncate(true)
+            .open(&history_path)
+            .map_err(SessionError::io("write", &history_path))?;
+        file.write_all(kept.as_bytes())
+            .map_err(SessionError::io("write", &history_path))?;
+        Ok(RunDir {
+            history: BufWriter::new(file),
+            history_path,
+            checkpoint: dir.join(Self::CHECKPOINT),
+            identity,
+            progress,
+        })
+    }
+
+    /// Whether to print a line per batch on stderr.
+    pub fn progress(&self) -> bool {
+        self.progress
+    }
+
+    /// The checkpoint's path.
+    pub fn checkpoint_path(&self) -> &Path {
+        &self.checkpoint
+    }
+
+    /// Appends one line to the history, flushed.
+    pub fn append(&mut self, line: &serde_json::Value) -> Result<(), SessionError> {
+        writeln!(self.history, "{line}")
+            .and_then(|()| self.history.flush())
+            .map_err(SessionError::io("write", &self.history_path))
+    }
+
+    /// Records a batch: its history line, then the checkpoint after it.
+    fn record(
+        &mut self,
+        line: &serde_json::Value,
+        optimizer: &AnyOptimizer,
+        state: &RunState,
+        faulted: usize,
+    ) -> Result<(), SessionError> {
+        self.append(line)?;
+        let checkpoint = Checkpoint {
+            identity: self.identity.clone(),
+            optimizer: optimizer.clone(),
+            state: state.clone(),
+            faulted,
+        };
+        write_atomically(&self.checkpoint, &checkpoint.encode())
+    }
+}
+
+/// The history lines of the first `iterations` batches.
+fn history_prefix(path: &Path, iterations: usize) -> Result<String, SessionError> {
+    let file = match File::open(path) {
+        Ok(file) => file,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(String::new()),
+        Err(e) => return Err(SessionError::io("read", path)(e)),
+    };
+    let mut kept = String::new();
+    for line in BufReader::new(file).lines() {
+        let line = line.map_err(SessionError::io("read", path))?;
+        let iteration = serde_json::from_str::<serde_json::Value>(&line)
+            .ok()
+            .and_then(|v| v["iteration"].as_u64());
+        match iteration {
+            Some(i) if i as usize <= iterations => {
+                kept.push_str(&line);
+                kept.push('\n');
+            }
+            _ => break,
+        }
+    }
+    Ok(kept)
+}
+
+/// Runs a PEGASUS optimizer from (`optimizer`, `state`) on the training scenarios
+/// through `evaluator` within `budget` evaluations, recording every batch in `run_dir`
+/// (if any). ARS V2's observation statistics come from the evaluator too, so under the
+/// farm the workers compute them.
+pub fn optimize(
+    evaluator: &mut dyn Evaluator,
+    training: &ScenarioSet,
+    mut optimizer: AnyOptimizer,
+    mut state: RunState,
+    faulted: usize,
+    budget: usize,
+    mut run_dir: Option<&mut RunDir>,
+) -> Result<Trained, SessionError> {
+    let started = Instant::now();
+    let class = evaluator.task().policy().clone();
+    let mut faulted = faulted;
+    let mut first_fault: Option<Fault> = None;
+    let stop = {
+        let evaluator = std::cell::RefCell::new(&mut *evaluator);
+        let faults = std::cell::RefCell::new((&mut faulted, &mut first_fault));
+        let mut evaluate = |thetas: &[f64]| -> Result<Vec<f64>, SessionError> {
+            let evaluation = evaluator.borrow_mut().evaluate(training, thetas)?;
+            let mut faults = faults.borrow_mut();
+            *faults.0 += evaluation.faults().len();
+            if faults.1.is_none() {
+                *faults.1 = evaluation.faults().first().copied();
+            }
+            Ok(evaluation.values_or(f64::NEG_INFINITY))
+        };
+        let mut inputs = |theta: &[f64]| -> Result<InputStatistics, SessionError> {
+            let s = evaluator
+                .borrow_mut()
+                .observation_statistics(training, theta)?;
+            Ok(InputStatistics {
+                count: s.count,
+                sum: s.sum,
+                sum_squares: s.sum_squares,
+            })
+        };
+        let mut observe = |p: &Progress, state: &RunState, optimizer: &AnyOptimizer| {
+            let line = json!({
+                "iteration": p.iteration,
+                "evaluations": p.evaluations,
+                "batch_best": finite(p.batch_best),
+                "best": finite(p.best_value),
+                "seconds": started.elapsed().as_secs_f64(),
+                "note": p.note,
+            });
+            if let Some(dir) = run_dir.as_deref_mut() {
+                let faulted = *faults.borrow().0;
+                dir.record(&line, optimizer, state, faulted)?;
+                if dir.progress {
+                    eprintln!(
+                        "batch {:>4}  evaluations {:>7}  best {:<24}  {}",
+                        p.iteration, p.evaluations, p.best_value, p.note
+                    );
+                }
+            }
+            Ok(())
+        };
+        pegasus_optim::run(
+            &mut optimizer,
+            &mut state,
+            &mut evaluate,
+            Some(&mut inputs),
+            budget,
+            &mut observe,
+        )?
+    };
+    if state.iterations == 0 {
+        return Err(SessionError::BudgetTooSmall { budget });
+    }
+    if !state.best_value.is_finite()
+        && let Some(fault) = first_fault
+    {
+        return Err(SessionError::AllFaulted(fault));
+    }
+    if let Some(fault) = first_fault {
+        eprintln!(
+            "warning: {faulted} candidates had non-finite payoffs and were ranked last (first: {fault})"
+        );
+    }
+    Ok(Trained {
+        theta: state.best,
+        class,
+        evaluations: state.evaluations,
+        rollouts: state.evaluations * training.count,
+        iterations: state.iterations,
+        stop: match stop {
+            Stop::Budget => "evaluation budget reached".to_string(),
+            Stop::Converged(reason) => reason,
+        },
+        seconds: started.elapsed().as_secs_f64(),
+        faulted,
+        best_value: Some(state.best_value),
+    })
+}
+
+/// V̂ with standard errors on the training and held-out scenarios.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Report {
+    /// On the training scenarios.
+    pub objective: f64,
+    /// Its standard error.
+    pub standard_error: Option<f64>,
+    /// On the held-out scenarios.
+    pub heldout_objective: f64,
+    /// Its standard error.
+    pub heldout_standard_error: Option<f64>,
+}
+
+/// Evaluates θ on both scenario sets.
+pub fn report(
+    evaluator: &mut dyn Evaluator,
+    training: &ScenarioSet,
+    heldout: &ScenarioSet,
+    theta: &[f64],
+) -> Result<Report, SessionError> {
+    let on_training = evaluator.evaluate(training, theta)?;
+    let objective = on_training.values().map_err(SessionError::Undefined)?[0];
+    let on_heldout = evaluator.evaluate(heldout, theta)?;
+    let heldout_objective = on_heldout.values().map_err(SessionError::Undefined)?[0];
+    Ok(Report {
+        objective,
+        standard_error: on_training.standard_error(0),
+        heldout_objective,
+        heldout_standard_error: on_heldout.standard_error(0),
+    })
+}

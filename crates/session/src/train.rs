@@ -1,0 +1,217 @@
+//! `train`: a whole run in a run directory, from settings to `policy.json` and
+//! `summary.json`, resumable from its checkpoint.
+
+use std::path::{Path, PathBuf};
+
+use pegasus_core::{ScenarioSet, TaskSpec};
+use pegasus_optim::RunState;
+use serde::Serialize;
+use serde_json::json;
+
+use crate::checkpoint::Checkpoint;
+use crate::error::SessionError;
+use crate::objective::{BackendSpec, build_evaluator};
+use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
+use crate::reinforce::reinforce;
+use crate::run::{RunDir, optimize, report, write_atomically};
+
+/// Everything a training run is made of.
+#[derive(Clone, Debug)]
+pub struct TrainConfig {
+    /// The objective.
+    pub spec: TaskSpec,
+    /// Where it is evaluated.
+    pub backend: BackendSpec,
+    /// The optimizer.
+    pub optimizer: OptimizerName,
+    /// Its hyperparameters.
+    pub settings: Hyperparameters,
+    /// The starting θ.
+    pub start: Vec<f64>,
+    /// Objective evaluations allowed (reinforce: episodes).
+    pub budget: usize,
+    /// Held-out scenarios for the final report (same seed, disjoint streams).
+    pub heldout: usize,
+    /// The run directory.
+    pub out: PathBuf,
+    /// Continue the run whose checkpoint is in `out`.
+    pub resume: bool,
+    /// A line per batch on stderr.
+    pub progress: bool,
+}
+
+/// What a run reports, as `summary.json` holds it.
+#[derive(Clone, Debug, Serialize)]
+pub struct TrainSummary {
+    /// V̂ on the training scenarios.
+    pub objective: f64,
+    /// Its standard error.
+    pub standard_error: Option<f64>,
+    /// V̂ on the held-out scenarios.
+    pub heldout_objective: f64,
+    /// Its standard error.
+    pub heldout_standard_error: Option<f64>,
+    /// Held-out scenarios.
+    pub heldout_scenarios: usize,
+    /// Training scenarios.
+    pub scenarios: usize,
+    /// Their seed.
+    pub seed: u64,
+    /// The environment id.
+    pub env: String,
+    /// The policy class of the result.
+    pub policy_kind: pegasus_core::PolicyKind,
+    /// The optimizer.
+    pub optimizer: OptimizerName,
+    /// Objective evaluations spent (reinforce: episodes).
+    pub evaluations: usize,
+    /// Batches.
+    pub iterations: usize,
+    /// Rollouts.
+    pub rollouts: usize,
+    /// Why it ended.
+    pub stop: String,
+    /// Candidates with a non-finite payoff.
+    pub faulted_candidates: usize,
+    /// Wall time of the optimization.
+    pub seconds: f64,
+    /// The backend's name.
+    pub backend: &'static str,
+    /// Its threads or processes.
+    pub workers: usize,
+    /// Workers that died or hung and were replaced.
+    pub worker_failures: usize,
+    /// The policy file written.
+    pub policy: PathBuf,
+}
+
+/// What must not change when a run is resumed, as JSON text: the task spec, the
+/// optimizer and its settings, the start and the budget.
+pub fn run_identity(config: &TrainConfig) -> String {
+    json!({
+        "task": config.spec,
+        "optimizer": config.optimizer,
+        "settings": config.settings,
+        "start": config.start,
+        "budget": config.budget,
+    })
+    .to_string()
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> Result<(), SessionError> {
+    let text = serde_json::to_string_pretty(value).expect("plain data serializes") + "\n";
+    write_atomically(path, text.as_bytes())
+}
+
+/// Runs `config` to the end and writes the run directory: `task.json`,
+/// `history.jsonl`, `checkpoint.bin`, `policy.json` and `summary.json`.
+pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
+    let out = &config.out;
+    std::fs::create_dir_all(out).map_err(SessionError::io("create --out", out))?;
+    let spec = &config.spec;
+    let training = spec.scenarios;
+    let heldout = ScenarioSet::heldout(training.seed, config.heldout);
+    let mut evaluator = build_evaluator(spec, &config.backend)?;
+    let class = evaluator.task().policy().clone();
+    if config.start.len() != class.param_count() {
+        return Err(SessionError::setting(
+            "--init",
+            format!(
+                "holds {} parameters, the policy class {}",
+                config.start.len(),
+                class.param_count()
+            ),
+        ));
+    }
+    write_json(&out.join("task.json"), spec)?;
+    let identity = run_identity(config);
+
+    let trained = if config.optimizer == OptimizerName::Reinforce {
+        if config.resume {
+            return Err(SessionError::setting(
+                "--resume",
+                "reinforce runs keep no checkpoint",
+            ));
+        }
+        let mut dir = RunDir::open(out, identity, None, config.progress)?;
+        reinforce(
+            spec,
+            &config.start,
+            &config.settings,
+            config.budget,
+            training.seed,
+            Some(&mut dir),
+        )?
+    } else {
+        let (optimizer, state, faulted) = if config.resume {
+            let checkpoint = Checkpoint::load(
+                &out.join(RunDir::CHECKPOINT),
+                &identity,
+                config.optimizer.name(),
+                class.param_count(),
+            )?;
+            (checkpoint.optimizer, checkpoint.state, checkpoint.faulted)
+        } else {
+            let optimizer = build_optimizer(
+                config.optimizer,
+                &config.settings,
+                config.start.clone(),
+                &class,
+                config.budget,
+                training.seed,
+            )?;
+            (optimizer, RunState::new(), 0)
+        };
+        let resume_after = config.resume.then_some(state.iterations);
+        let mut dir = RunDir::open(out, identity, resume_after, config.progress)?;
+        optimize(
+            evaluator.as_mut(),
+            &training,
+            optimizer,
+            state,
+            faulted,
+            config.budget,
+            Some(&mut dir),
+        )?
+    };
+
+    let report = report(evaluator.as_mut(), &training, &heldout, &trained.theta)?;
+    if let Some(value) = trained.best_value
+        && value.to_bits() != report.objective.to_bits()
+    {
+        return Err(SessionError::NotDeterministic {
+            first: value,
+            second: report.objective,
+        });
+    }
+    let policy_path = out.join("policy.json");
+    write_json(
+        &policy_path,
+        &trained.class.to_file(&trained.theta, &spec.env),
+    )?;
+    let backend = evaluator.backend();
+    let summary = TrainSummary {
+        objective: report.objective,
+        standard_error: report.standard_error,
+        heldout_objective: report.heldout_objective,
+        heldout_standard_error: report.heldout_standard_error,
+        heldout_scenarios: heldout.count,
+        scenarios: training.count,
+        seed: training.seed,
+        env: spec.env.clone(),
+        policy_kind: trained.class.kind(),
+        optimizer: config.optimizer,
+        evaluations: trained.evaluations,
+        iterations: trained.iterations,
+        rollouts: trained.rollouts,
+        stop: trained.stop,
+        faulted_candidates: trained.faulted,
+        seconds: trained.seconds,
+        backend: backend.name,
+        workers: backend.workers,
+        worker_failures: evaluator.failures(),
+        policy: policy_path,
+    };
+    write_json(&out.join("summary.json"), &summary)?;
+    Ok(summary)
+}
