@@ -227,6 +227,24 @@ pub struct SearchArgs {
     pub reinforce_std: f64,
 }
 
+/// Whether the policy has an offset b.
+#[derive(Debug, Args)]
+pub struct BiasArgs {
+    /// Give the policy an offset b [default: per environment].
+    #[arg(long, conflicts_with = "no_bias")]
+    pub bias: bool,
+    /// A pure gain u = W·x, without offset.
+    #[arg(long)]
+    pub no_bias: bool,
+}
+
+impl BiasArgs {
+    /// The choice, `None` leaving it to the environment.
+    pub fn choice(&self) -> Option<bool> {
+        (self.bias || self.no_bias).then_some(self.bias)
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct TrainArgs {
     #[command(flatten)]
@@ -255,12 +273,8 @@ pub struct TrainArgs {
     /// stochastic class that fits the actions).
     #[arg(long, default_value = "linear", value_parser = policy_kind())]
     pub policy_kind: PolicyKind,
-    /// Give the policy an offset b [default: per environment].
-    #[arg(long, conflicts_with = "no_bias")]
-    pub bias: bool,
-    /// A pure gain u = W·x, without offset.
-    #[arg(long)]
-    pub no_bias: bool,
+    #[command(flatten)]
+    pub bias: BiasArgs,
     /// Held-out scenarios for the final report (from the same seed, disjoint).
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count, allow_negative_numbers = true)]
     pub heldout_scenarios: usize,
@@ -289,12 +303,8 @@ pub struct CompareArgs {
     pub optimizers: Vec<OptimizerName>,
     #[command(flatten)]
     pub search: SearchArgs,
-    /// Give the policy an offset b [default: per environment].
-    #[arg(long, conflicts_with = "no_bias")]
-    pub bias: bool,
-    /// A pure gain u = W·x, without offset.
-    #[arg(long)]
-    pub no_bias: bool,
+    #[command(flatten)]
+    pub bias: BiasArgs,
     /// Held-out scenarios for the report.
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count)]
     pub heldout_scenarios: usize,

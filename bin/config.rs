@@ -6,8 +6,8 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use pegasus_core::{Environment, PolicyKind, PolicySpec, ScenarioSet, TaskSpec};
-use pegasus_session::{BackendSpec, FarmSettings, Hyperparameters};
+use pegasus_core::{Environment, PolicyKind, TaskSpec};
+use pegasus_session::{BackendSpec, FarmSettings, Hyperparameters, ObjectiveChoice, PolicyChoice};
 
 use crate::args::{EnvArgs, FarmArgs, ObjectiveArgs, SearchArgs};
 
@@ -16,122 +16,54 @@ const MAX_STALL_SECONDS: f64 = 86_400.0;
 /// The longest spin accepted: a second.
 const MAX_SPIN_US: u64 = 1_000_000;
 
-/// The JSON of `--env-config`, if given.
-pub fn env_config(args: &EnvArgs) -> Result<Option<serde_json::Value>> {
-    match &args.env_config {
-        Some(path) => Ok(Some(pegasus_session::read_json(
-            path,
-            "environment config",
-        )?)),
-        None => Ok(None),
-    }
-}
-
-/// The environment the flags name, and the config it was built with.
-pub struct EnvChoice {
-    /// `--env` over `--env-config`.
-    pub env: Arc<dyn Environment>,
-    /// The JSON of `--env-config`.
-    pub config: Option<serde_json::Value>,
+/// The JSON of `--env-config`, if given, and how to name it in messages.
+fn env_config(args: &EnvArgs) -> Result<(Option<serde_json::Value>, String)> {
+    Ok(match &args.env_config {
+        Some(path) => (
+            Some(pegasus_session::read_json(path, "environment config")?),
+            format!("--env-config {}", path.display()),
+        ),
+        None => (None, format!("--env {}", args.env)),
+    })
 }
 
 /// The environment of `--env` with `--env-config` over its defaults.
-pub fn environment(args: &EnvArgs) -> Result<EnvChoice> {
-    let config = env_config(args)?;
-    let env = pegasus_envs::build(&args.env, config.as_ref()).with_context(|| {
-        match &args.env_config {
-            Some(path) => format!("--env-config {}", path.display()),
-            None => format!("--env {}", args.env),
-        }
-    })?;
-    Ok(EnvChoice { env, config })
+pub fn environment(args: &EnvArgs) -> Result<Arc<dyn Environment>> {
+    let (config, source) = env_config(args)?;
+    pegasus_envs::build(&args.env, config.as_ref()).with_context(|| source)
 }
 
-/// The spec of the flags and a policy: `--init`/`--policy`/`--from` FILE (its class
-/// and θ), or `kind` with the bias flags from θ = 0.
+/// The spec of the flags, with the policy of `policy_file` (its class and θ) or of
+/// `kind` and the bias flags from θ = 0.
 pub fn objective(
     args: &ObjectiveArgs,
     policy_file: Option<&Path>,
     kind: PolicyKind,
     bias: Option<bool>,
 ) -> Result<(TaskSpec, Vec<f64>)> {
-    let EnvChoice { env, config } = environment(&args.env)?;
-    let (policy, theta) = match policy_file {
-        Some(path) => {
-            let (policy, theta) = pegasus_session::policy_from_file(path, env.as_ref())?;
-            (policy, Some(theta))
-        }
-        None => (policy_spec(env.as_ref(), kind, bias)?, None),
+    let (env_config, source) = env_config(&args.env)?;
+    let policy = match policy_file {
+        Some(path) => PolicyChoice::File(path),
+        None => PolicyChoice::Class { kind, bias },
     };
-    let spec = task_spec(args, env.as_ref(), config, policy)?;
-    let theta = match theta {
-        Some(theta) => theta,
-        None => vec![0.0; pegasus_session::build_task(&spec)?.dim()],
-    };
-    Ok((spec, theta))
-}
-
-/// The policy class of `--policy-kind` and the bias flags (or the environment's
-/// default bias).
-pub fn policy_spec(
-    env: &dyn Environment,
-    kind: PolicyKind,
-    bias: Option<bool>,
-) -> Result<PolicySpec> {
-    let bias = match bias {
-        Some(bias) => bias,
-        None => pegasus_envs::info(env.simulator().id())?.default_bias,
-    };
-    Ok(PolicySpec { kind, bias })
-}
-
-/// `--bias` / `--no-bias` as a choice, `None` leaving it to the environment.
-pub fn bias_choice(bias: bool, no_bias: bool) -> Option<bool> {
-    match (bias, no_bias) {
-        (true, _) => Some(true),
-        (_, true) => Some(false),
-        _ => None,
-    }
-}
-
-/// The task spec of the flags, for `policy` on `env`, checked by building its task
-/// (so a policy class that does not fit is named here).
-pub fn task_spec(
-    args: &ObjectiveArgs,
-    env: &dyn Environment,
-    env_config: Option<serde_json::Value>,
-    policy: PolicySpec,
-) -> Result<TaskSpec> {
-    if !(args.discount > 0.0 && args.discount <= 1.0) {
-        bail!(
-            "--discount: the discount must lie in (0, 1], not {}",
-            args.discount
-        );
-    }
-    let spec = TaskSpec {
-        env: args.env.env.clone(),
+    Ok(pegasus_session::build_spec(&ObjectiveChoice {
+        env: &args.env.env,
         env_config,
+        env_config_source: &source,
         policy,
-        horizon: args
-            .horizon
-            .unwrap_or_else(|| env.simulator().default_horizon()),
+        horizon: args.horizon,
         discount: args.discount,
-        scenarios: ScenarioSet::training(args.seed, args.scenarios),
-    };
-    pegasus_envs::build_task(&spec)
-        .with_context(|| format!("--policy-kind {} for --env {}", spec.policy.kind, spec.env))?;
-    Ok(spec)
+        seed: args.seed,
+        scenarios: args.scenarios,
+    })?)
 }
 
 /// The farm's settings of the flags, for workers of this executable.
 pub fn farm_settings(args: &FarmArgs) -> Result<FarmSettings> {
-    if !(args.stall_timeout.is_finite()
-        && args.stall_timeout > 0.0
-        && args.stall_timeout <= MAX_STALL_SECONDS)
-    {
+    let seconds = args.stall_timeout;
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_STALL_SECONDS) {
         bail!(
-            "--stall-timeout must be a positive number of seconds up to {MAX_STALL_SECONDS}, not {}",
-            args.stall_timeout
+            "--stall-timeout must be a positive number of seconds up to {MAX_STALL_SECONDS}, not {seconds}"
         );
     }
     if args.spin_us > MAX_SPIN_US {
@@ -144,7 +76,7 @@ pub fn farm_settings(args: &FarmArgs) -> Result<FarmSettings> {
         std::env::current_exe().context("cannot find the pegasus executable for workers")?;
     Ok(FarmSettings {
         program,
-        stall_timeout: Duration::from_secs_f64(args.stall_timeout),
+        stall_timeout: Duration::from_secs_f64(seconds),
         spin: Duration::from_micros(args.spin_us),
     })
 }

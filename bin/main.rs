@@ -1,16 +1,8 @@
 //! `pegasus`: parses the command line and dispatches; the work happens in the crates.
 
 mod args;
-mod bench;
-mod compare;
+mod commands;
 mod config;
-mod envs;
-mod eval;
-mod landscape;
-mod lqg;
-mod sim;
-mod train;
-mod worker;
 
 use std::process::ExitCode;
 
@@ -35,15 +27,15 @@ fn main() -> ExitCode {
         }
     };
     let result = match &cli.command {
-        Command::Envs { json } => envs::list(*json),
-        Command::Sim(SimCommand::Step { env }) => sim::step(env),
-        Command::Eval(args) => eval::eval(args),
-        Command::Train(args) => train::train(args),
-        Command::Compare(args) => compare::compare(args),
-        Command::Landscape(args) => landscape::landscape(args),
-        Command::Worker(args) => worker::worker(args),
-        Command::Bench(args) => bench::bench(args),
-        Command::LqgOptimum(args) => lqg::optimum(args),
+        Command::Envs { json } => commands::envs(*json),
+        Command::Sim(SimCommand::Step { env }) => commands::sim_step(env),
+        Command::Eval(args) => commands::eval(args),
+        Command::Train(args) => commands::train(args),
+        Command::Compare(args) => commands::compare(args),
+        Command::Landscape(args) => commands::landscape(args),
+        Command::Worker(args) => commands::worker(args),
+        Command::Bench(args) => commands::bench(args),
+        Command::LqgOptimum(args) => commands::lqg_optimum(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

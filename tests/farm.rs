@@ -286,3 +286,67 @@ fn a_non_finite_payoff_is_reported_with_its_scenario_on_every_backend() {
         );
     }
 }
+
+/// A 32-state LQG system (32 inputs, 32 outputs) whose config is larger than one
+/// command-line argument may be (128 KiB): the task reaches workers through shared
+/// memory, not their command lines.
+#[test]
+fn an_env_config_larger_than_an_argument_runs_on_the_farm_with_the_in_process_bits() {
+    let n = 32;
+    let matrix = |scale: f64, diagonal: f64, phase: f64| -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| {
+                        let wobble = scale * ((i + j) as f64 + phase).sin();
+                        if i == j { diagonal + wobble } else { wobble }
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let config = serde_json::json!({
+        "A": matrix(1e-3, 0.9, 0.1), "B": matrix(1e-3, 0.1, 0.2), "C": matrix(1e-3, 1.0, 0.3),
+        "Q": matrix(1e-3, 1.0, 0.4), "R": matrix(1e-3, 1.0, 0.5),
+        "W": matrix(1e-5, 0.01, 0.6), "V": matrix(1e-5, 0.1, 0.7),
+    });
+    let config = serde_json::to_string_pretty(&config).unwrap();
+    // Linux's limit on one argument (MAX_ARG_STRLEN) is 128 KiB.
+    assert!(config.len() > 169_000, "{} bytes", config.len());
+    let dir = Scratch::new("big-config");
+    let config_path = dir.write("lqg32.json", &config);
+    let weights: Vec<Vec<f64>> = (0..n)
+        .map(|i| (0..n).map(|j| if i == j { -0.5 } else { 0.0 }).collect())
+        .collect();
+    let policy = serde_json::json!({"kind": "linear", "input_dim": n, "output_dim": n,
+        "weights": weights});
+    let policy_path = dir.write("gain.json", &policy.to_string());
+    let args = |backend: &str| {
+        [
+            "eval",
+            "--env",
+            "lqg",
+            "--env-config",
+            &config_path,
+            "--policy",
+            &policy_path,
+            "--scenarios",
+            "6",
+            "--seed",
+            "3",
+            "--horizon",
+            "50",
+            "--backend",
+            backend,
+            "--workers",
+            "2",
+            "--payoffs",
+            "--json",
+        ]
+        .map(String::from)
+    };
+    let inproc = run_json(&args("inproc").each_ref().map(String::as_str));
+    let (farm, _) = run_farm(&args("farm").each_ref().map(String::as_str));
+    assert_eq!(payoff_bits(&farm), payoff_bits(&inproc));
+    assert_eq!(farm["backend"], "farm");
+}

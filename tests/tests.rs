@@ -2,7 +2,9 @@
 
 mod common;
 
+mod checkpoints;
 mod cli_errors;
+mod commands;
 mod conformance;
 mod determinism;
 mod farm;

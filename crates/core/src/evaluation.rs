@@ -6,10 +6,56 @@ use crate::scenario::ScenarioSet;
 use crate::statistics::ObservationStatistics;
 use crate::task::Task;
 
+/// What a backend computes for every scenario: the rows of a [`ScenarioTable`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Each candidate's payoff: K rows, by [`Task::payoffs`].
+    Payoffs,
+    /// One candidate's observation statistics: [`ObservationStatistics::rows`] rows,
+    /// by [`Task::observation_statistics`].
+    ObservationStatistics,
+}
+
+impl Quantity {
+    /// Rows per scenario for `candidates` candidates of `task`.
+    pub fn rows(self, task: &Task, candidates: usize) -> usize {
+        match self {
+            Quantity::Payoffs => candidates,
+            Quantity::ObservationStatistics => {
+                ObservationStatistics::rows(task.policy().input_dim())
+            }
+        }
+    }
+
+    /// Computes the rows of the scenarios `range` into `out` (`rows × range.len()`),
+    /// calling `after_scenario` as each is done; returns the steps simulated.
+    #[allow(clippy::too_many_arguments)]
+    pub fn compute(
+        self,
+        task: &Task,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        range: Range<usize>,
+        cache: &mut crate::NoiseCache,
+        out: &mut [f64],
+        after_scenario: &mut dyn FnMut(),
+    ) -> u64 {
+        match self {
+            Quantity::Payoffs => {
+                task.payoffs_reporting(scenarios, thetas, range, cache, out, after_scenario)
+            }
+            Quantity::ObservationStatistics => {
+                task.observation_statistics(scenarios, thetas, range, out, after_scenario);
+                0
+            }
+        }
+    }
+}
+
 /// A backend that computes V̂ for batches of candidates: in-process serial or threads,
-/// the iceoryx2 farm, MPI. Whatever the backend, the values are the same f64s,
-/// because every backend computes payoffs with [`Task::payoffs`] and reduces them with
-/// [`Evaluation::from_payoffs`].
+/// the iceoryx2 farm, MPI. A backend only computes tables ([`Evaluator::compute`]);
+/// the checks and the reductions are this trait's own methods, the same for every
+/// backend, so every backend gives the same f64s.
 pub trait Evaluator {
     /// The task being evaluated.
     fn task(&self) -> &Task;
@@ -17,22 +63,51 @@ pub trait Evaluator {
     /// Backend name and parallelism, for reports.
     fn backend(&self) -> BackendInfo;
 
+    /// The `what` of every scenario of `scenarios` for the candidates `thetas`
+    /// (checked: a whole, non-zero number of candidates, a non-empty set), gathered
+    /// into one table, with the steps simulated.
+    fn compute(
+        &mut self,
+        what: Quantity,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+    ) -> Result<(ScenarioTable, u64), EvalError>;
+
     /// V̂ of each candidate in `thetas` (`K × dim` numbers, one candidate after another)
-    /// on `scenarios`, with every per-scenario payoff.
+    /// on `scenarios`, with every per-scenario payoff. An empty batch has no values.
     fn evaluate(
         &mut self,
         scenarios: &ScenarioSet,
         thetas: &[f64],
-    ) -> Result<Evaluation, EvalError>;
+    ) -> Result<Evaluation, EvalError> {
+        let candidates = check_batch(self.task(), scenarios, thetas)?;
+        if candidates == 0 {
+            return Ok(Evaluation::from_payoffs(scenarios.count, Vec::new(), 0));
+        }
+        let (table, steps) = self.compute(Quantity::Payoffs, scenarios, thetas)?;
+        Ok(Evaluation::from_payoffs(
+            scenarios.count,
+            table.into_inner(),
+            steps,
+        ))
+    }
 
     /// The statistics of the observations one candidate θ visits on `scenarios`,
-    /// computed per scenario with [`Task::observation_statistics`] wherever the
-    /// backend runs rollouts, and reduced by [`ObservationStatistics::from_table`].
+    /// computed per scenario wherever the backend runs rollouts.
     fn observation_statistics(
         &mut self,
         scenarios: &ScenarioSet,
         theta: &[f64],
-    ) -> Result<ObservationStatistics, EvalError>;
+    ) -> Result<ObservationStatistics, EvalError> {
+        check_candidate(self.task(), scenarios, theta)?;
+        let n = self.task().policy().input_dim();
+        let (table, _) = self.compute(Quantity::ObservationStatistics, scenarios, theta)?;
+        Ok(ObservationStatistics::from_table(
+            n,
+            scenarios.count,
+            &table.into_inner(),
+        ))
+    }
 
     /// Where the time of the last batch went, for backends that can tell.
     fn last_timing(&self) -> Option<BatchTiming> {

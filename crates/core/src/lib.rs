@@ -67,8 +67,8 @@ mod statistics;
 mod task;
 
 pub use evaluation::{
-    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, Fault, ScenarioTable, check_batch,
-    check_candidate,
+    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, Fault, Quantity, ScenarioTable,
+    check_batch, check_candidate,
 };
 pub use normal::standard_normal_quantile;
 pub use policy::{PolicyClass, PolicyError, PolicyFile, PolicyKind, StepView, logistic, softmax};

@@ -564,7 +564,7 @@ fn check_symmetric_definite(
 fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), Complex<f64>> {
     let n = a.nrows();
     let complex = |m: &DMatrix<f64>| m.map(|x| Complex::new(x, 0.0));
-    for lambda in a.complex_eigenvalues().iter() {
+    for lambda in eigenvalues(a).iter() {
         if lambda.norm() < 1.0 - 1e-9 {
             continue;
         }
@@ -594,10 +594,35 @@ fn symmetric_root(m: &DMatrix<f64>) -> DMatrix<f64> {
 }
 
 fn spectral_radius(m: &DMatrix<f64>) -> f64 {
-    m.complex_eigenvalues()
-        .iter()
-        .map(|l| l.norm())
-        .fold(0.0, f64::max)
+    eigenvalues(m).iter().map(|l| l.norm()).fold(0.0, f64::max)
+}
+
+/// The eigenvalues of `m`, from its real Schur form. nalgebra's QR iteration has no
+/// exceptional shifts and, asked for machine precision without a bound, can sweep
+/// forever on clustered eigenvalues (a near-scalar `A` of 16 states did). Each try is
+/// bounded, and the deflation tolerance is relaxed step by step: an eigenvalue off by
+/// 1e-10 of the matrix's scale changes none of the decisions made here (|λ| against 1).
+fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    let sweeps = 100 * m.nrows().max(1);
+    for eps in [f64::EPSILON, 1e-14, 1e-12, 1e-10] {
+        if let Some(schur) = nalgebra::linalg::Schur::try_new(m.clone(), eps, sweeps) {
+            return schur.complex_eigenvalues().iter().copied().collect();
+        }
+    }
+    // Every bounded try stalled: a tiny, fixed perturbation of the diagonal breaks the
+    // symmetry that stalls the shifts.
+    let n = m.nrows();
+    let scale = m.amax().max(f64::MIN_POSITIVE);
+    let nudged = m + DMatrix::from_fn(n, n, |i, j| {
+        if i == j {
+            1e-12 * scale * (i + 1) as f64
+        } else {
+            0.0
+        }
+    });
+    nalgebra::linalg::Schur::try_new(nudged, 1e-10, 100 * sweeps)
+        .map(|schur| schur.complex_eigenvalues().iter().copied().collect())
+        .unwrap_or_else(|| vec![Complex::new(f64::INFINITY, 0.0)])
 }
 
 /// The stabilizing solution of `X = A'XA − A'XB(R + B'XB)⁻¹B'XA + Q` by the
@@ -813,6 +838,37 @@ const MAX_SMALL: usize = 32;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A near-scalar A of 16 states, whose clustered eigenvalues stalled nalgebra's
+    /// unbounded QR sweeps forever: the system builds, and its closed loops are stable.
+    #[test]
+    fn clustered_eigenvalues_do_not_stall_the_checks() {
+        let n = 16;
+        let matrix = |scale: f64, diagonal: f64, phase: f64| -> Vec<Vec<f64>> {
+            (0..n)
+                .map(|i| {
+                    (0..n)
+                        .map(|j| {
+                            let wobble = scale * ((i + j) as f64 + phase).sin();
+                            if i == j { diagonal + wobble } else { wobble }
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let config = LqgConfig {
+            a: matrix(1e-3, 0.9, 0.1),
+            b: matrix(1e-3, 0.1, 0.2),
+            c: matrix(1e-3, 1.0, 0.3),
+            q: matrix(1e-3, 1.0, 0.4),
+            r: matrix(1e-3, 1.0, 0.5),
+            w: matrix(1e-5, 0.01, 0.6),
+            v: matrix(1e-5, 0.1, 0.7),
+        };
+        let lqg = Lqg::new(config).unwrap();
+        let cost = lqg.optimum().average_cost;
+        assert!(cost.is_finite() && cost > 0.0, "{cost}");
+    }
 
     #[test]
     fn the_double_integrator_has_the_lecture_optimum() {

@@ -15,8 +15,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use pegasus_core::{
-    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, ObservationStatistics, ScenarioSet,
-    ScenarioTable, Task, TaskSpec, check_batch, check_candidate, slices,
+    BackendInfo, BatchTiming, EvalError, Evaluator, Quantity, ScenarioSet, ScenarioTable, Task,
+    TaskSpec, check_batch, slices,
 };
 
 use crate::error::FarmError;
@@ -631,38 +631,20 @@ impl Evaluator for Farm {
         }
     }
 
-    fn evaluate(
+    fn compute(
         &mut self,
+        what: Quantity,
         scenarios: &ScenarioSet,
         thetas: &[f64],
-    ) -> Result<Evaluation, EvalError> {
+    ) -> Result<(ScenarioTable, u64), EvalError> {
         let candidates = check_batch(&self.task, scenarios, thetas)?;
-        let m = scenarios.count;
-        if candidates == 0 {
-            return Ok(Evaluation::from_payoffs(m, Vec::new(), 0));
-        }
-        let (table, steps) = self
-            .run_request(RequestKind::Evaluate, scenarios, thetas, candidates)
-            .map_err(|e| EvalError::Backend(Box::new(e)))?;
-        Ok(Evaluation::from_payoffs(m, table.into_inner(), steps))
-    }
-
-    fn observation_statistics(
-        &mut self,
-        scenarios: &ScenarioSet,
-        theta: &[f64],
-    ) -> Result<ObservationStatistics, EvalError> {
-        check_candidate(&self.task, scenarios, theta)?;
-        let n = self.task.policy().input_dim();
-        let rows = ObservationStatistics::rows(n);
-        let (table, _) = self
-            .run_request(RequestKind::Statistics, scenarios, theta, rows)
-            .map_err(|e| EvalError::Backend(Box::new(e)))?;
-        Ok(ObservationStatistics::from_table(
-            n,
-            scenarios.count,
-            &table.into_inner(),
-        ))
+        let rows = what.rows(&self.task, candidates);
+        let kind = match what {
+            Quantity::Payoffs => RequestKind::Evaluate,
+            Quantity::ObservationStatistics => RequestKind::Statistics,
+        };
+        self.run_request(kind, scenarios, thetas, rows)
+            .map_err(|e| EvalError::Backend(Box::new(e)))
     }
 
     fn last_timing(&self) -> Option<BatchTiming> {

@@ -11,7 +11,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use pegasus_core::{NoiseCache, ObservationStatistics, ScenarioSet, Task, TaskSpec};
+use pegasus_core::{NoiseCache, Quantity, ScenarioSet, Task, TaskSpec};
 
 use crate::error::FarmError;
 use crate::protocol::{
@@ -46,6 +46,29 @@ pub struct WorkerOptions {
     pub parent_pid: u32,
     /// The protocol version to announce (tests set another to check the refusal).
     pub announce_version: u32,
+}
+
+/// Test hook: a worker announcing another protocol version, to check the refusal.
+const ANNOUNCE_VERSION_VAR: &str = "PEGASUS_FARM_ANNOUNCE_VERSION";
+
+impl WorkerOptions {
+    /// The options of worker `slot` of the run at (`prefix`, `root`, `run_id`), whose
+    /// coordinator is `parent_pid`. It announces [`PROTOCOL_VERSION`], unless the test
+    /// hook `PEGASUS_FARM_ANNOUNCE_VERSION` holds another number.
+    pub fn new(prefix: String, root: PathBuf, run_id: u64, slot: u32, parent_pid: u32) -> Self {
+        let announce_version = std::env::var(ANNOUNCE_VERSION_VAR)
+            .ok()
+            .and_then(|text| text.parse().ok())
+            .unwrap_or(PROTOCOL_VERSION);
+        WorkerOptions {
+            prefix,
+            root,
+            run_id,
+            slot,
+            parent_pid,
+            announce_version,
+        }
+    }
 }
 
 type ResultPublisher = Publisher<ipc::Service, [f64], ResultHeader>;
@@ -190,11 +213,11 @@ pub fn serve(options: &WorkerOptions) -> Result<(), FarmError> {
                 scenarios: &scenarios,
                 assignment,
             };
-            match kind {
-                RequestKind::Evaluate => outbox.send_payoffs(&job, &mut cache)?,
-                RequestKind::Statistics => outbox.send_statistics(&job)?,
-                RequestKind::Stop => {}
-            }
+            let what = match kind {
+                RequestKind::Statistics => Quantity::ObservationStatistics,
+                _ => Quantity::Payoffs,
+            };
+            outbox.send(what, &job, &mut cache)?;
         }
     }
 }
@@ -375,22 +398,24 @@ impl Outbox<'_> {
         self.notify()
     }
 
-    fn send_payoffs(&self, job: &Job<'_>, cache: &mut NoiseCache) -> Result<(), FarmError> {
+    /// Computes and sends `what` for one assignment.
+    fn send(&self, what: Quantity, job: &Job<'_>, cache: &mut NoiseCache) -> Result<(), FarmError> {
         let range = job.assignment.start as usize..job.assignment.end as usize;
-        let rows = job.request.candidates as usize;
-        self.send_rows(ResultKind::Payoffs, job, rows, |out, heartbeat| {
-            job.task
-                .payoffs_reporting(job.scenarios, job.thetas, range, cache, out, heartbeat)
-        })
-    }
-
-    fn send_statistics(&self, job: &Job<'_>) -> Result<(), FarmError> {
-        let range = job.assignment.start as usize..job.assignment.end as usize;
-        let rows = ObservationStatistics::rows(job.task.policy().input_dim());
-        self.send_rows(ResultKind::Statistics, job, rows, |out, heartbeat| {
-            job.task
-                .observation_statistics(job.scenarios, job.thetas, range, out, heartbeat);
-            0
+        let rows = what.rows(job.task, job.request.candidates as usize);
+        let kind = match what {
+            Quantity::Payoffs => ResultKind::Payoffs,
+            Quantity::ObservationStatistics => ResultKind::Statistics,
+        };
+        self.send_rows(kind, job, rows, |out, heartbeat| {
+            what.compute(
+                job.task,
+                job.scenarios,
+                job.thetas,
+                range,
+                cache,
+                out,
+                heartbeat,
+            )
         })
     }
 }

@@ -65,15 +65,66 @@ pub struct RoundTrip {
     pub no_spin_median_us: f64,
 }
 
-/// All the figures of a run.
+/// All the figures of a run, as `bench --json` prints them.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
+    /// The environment id.
+    pub env: String,
+    /// Scenarios per batch.
+    pub scenarios: usize,
+    /// Candidates per batch.
+    pub candidates: usize,
+    /// Steps per episode.
+    pub horizon: usize,
+    /// Timed batches per backend.
+    pub repeats: usize,
     /// Steps one batch simulates.
     pub steps_per_batch: u64,
     /// One row per backend.
     pub results: Vec<BackendFigures>,
     /// The farm's round trips.
     pub empty_batch_round_trip: Vec<RoundTrip>,
+}
+
+impl BenchConfig {
+    /// The workload: `candidates` copies of the policy of `policy_file` (or, without
+    /// one, a linear policy: cartpole's balancing one, zeros elsewhere), each scaled a
+    /// little differently, on `scenarios` scenarios of seed 1 and `horizon` steps.
+    pub fn workload(
+        env: &str,
+        policy_file: Option<&std::path::Path>,
+        horizon: Option<usize>,
+        scenarios: usize,
+        candidates: usize,
+    ) -> Result<(TaskSpec, Vec<f64>), SessionError> {
+        let (spec, theta) = crate::spec::build_spec(&crate::spec::ObjectiveChoice {
+            env,
+            env_config: None,
+            env_config_source: env,
+            policy: match policy_file {
+                Some(path) => crate::spec::PolicyChoice::File(path),
+                None => crate::spec::PolicyChoice::Class {
+                    kind: pegasus_core::PolicyKind::Linear,
+                    bias: None,
+                },
+            },
+            horizon,
+            discount: 1.0,
+            seed: 1,
+            scenarios,
+        })?;
+        let base = match policy_file {
+            None if env == "cartpole" => pegasus_envs::BALANCING_POLICY.to_vec(),
+            _ => theta,
+        };
+        if candidates > 1 && base.iter().all(|w| *w == 0.0) {
+            eprintln!("note: a zero policy makes every candidate the same");
+        }
+        let thetas = (0..candidates)
+            .flat_map(|c| base.iter().map(move |w| w * (1.0 + 0.001 * c as f64)))
+            .collect();
+        Ok((spec, thetas))
+    }
 }
 
 /// A backend under measurement.
@@ -201,10 +252,62 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
         });
     }
     Ok(BenchReport {
+        env: spec.env.clone(),
+        scenarios: scenarios.count,
+        candidates: config.thetas.len() / task_dim(spec)?,
+        horizon: spec.horizon,
+        repeats: config.repeats,
         steps_per_batch,
         results: rows,
         empty_batch_round_trip: trips,
     })
+}
+
+fn task_dim(spec: &TaskSpec) -> Result<usize, SessionError> {
+    Ok(pegasus_envs::build_task(spec)?.dim())
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{}: {} scenarios × {} candidates, horizon {} ({:.1} M steps per batch), {} timed batches each",
+            self.env,
+            self.scenarios,
+            self.candidates,
+            self.horizon,
+            self.steps_per_batch as f64 / 1e6,
+            self.repeats
+        )?;
+        write!(
+            f,
+            "backend  workers   M steps/s   × serial   × threads   s/batch   overhead/batch   same bits"
+        )?;
+        for r in &self.results {
+            let overhead = r
+                .overhead_seconds
+                .map_or("-".to_string(), |o| format!("{:.2} ms", o * 1e3));
+            write!(
+                f,
+                "\n{:<8} {:>7}   {:>9.2}   {:>8.2}   {:>9.2}   {:>7.3}   {:>14}   yes",
+                r.backend,
+                r.workers,
+                r.steps_per_second / 1e6,
+                r.speedup_over_serial,
+                r.ratio_to_threads,
+                r.seconds_per_batch,
+                overhead,
+            )?;
+        }
+        for t in &self.empty_batch_round_trip {
+            write!(
+                f,
+                "\nempty-batch round trip, farm W={}: {:.1} µs median spinning {} µs, {:.1} µs blocking at once",
+                t.workers, t.median_us, t.spin_us, t.no_spin_median_us
+            )?;
+        }
+        Ok(())
+    }
 }
 
 /// Median µs of `n` round trips of a batch that computes nothing worth timing: one

@@ -35,6 +35,51 @@ pub struct CompareRow {
     pub policy: PolicyFile,
 }
 
+/// A comparison, as `compare --json` prints it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Comparison {
+    /// The environment id.
+    pub env: String,
+    /// Training scenarios.
+    pub scenarios: usize,
+    /// Their seed.
+    pub seed: u64,
+    /// Held-out scenarios.
+    pub heldout_scenarios: usize,
+    /// Rollouts each optimizer could spend.
+    pub rollout_budget: usize,
+    /// One row per optimizer.
+    pub results: Vec<CompareRow>,
+}
+
+impl std::fmt::Display for Comparison {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{}: {} rollouts each; PEGASUS optimizers on {} fixed scenarios (seed {}), reinforce on fresh ones; held out: {} scenarios",
+            self.env, self.rollout_budget, self.scenarios, self.seed, self.heldout_scenarios
+        )?;
+        // Spelled out: "V̂" is two chars wide to the formatter but one on screen.
+        write!(
+            f,
+            "optimizer      rollouts    training V̂   held-out V̂ ± s.e.      seconds"
+        )?;
+        for row in &self.results {
+            write!(
+                f,
+                "\n{:<14} {:>8}    {:>9.6}    {:>9.6} ± {:<8.6} {:>8.2}",
+                row.optimizer.name(),
+                row.rollouts,
+                row.objective,
+                row.heldout_objective,
+                row.heldout_standard_error.unwrap_or(f64::NAN),
+                row.seconds,
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs each of `optimizers` from a zero θ with `rollouts` rollouts (PEGASUS ones:
 /// `rollouts / m` evaluations), and reports each on `heldout` held-out scenarios.
 pub fn compare(
@@ -44,9 +89,10 @@ pub fn compare(
     settings: &Hyperparameters,
     rollouts: usize,
     heldout: usize,
-) -> Result<Vec<CompareRow>, SessionError> {
+) -> Result<Comparison, SessionError> {
     let training = spec.scenarios;
     let m = training.count;
+    let heldout_count = heldout;
     let heldout = ScenarioSet::heldout(training.seed, heldout);
     if rollouts < m && optimizers.iter().any(|o| *o != OptimizerName::Reinforce) {
         return Err(SessionError::setting(
@@ -96,5 +142,12 @@ pub fn compare(
             policy: trained.class.to_file(&trained.theta, &spec.env),
         });
     }
-    Ok(rows)
+    Ok(Comparison {
+        env: spec.env.clone(),
+        scenarios: m,
+        seed: training.seed,
+        heldout_scenarios: heldout_count,
+        rollout_budget: rollouts,
+        results: rows,
+    })
 }

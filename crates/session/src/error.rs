@@ -40,6 +40,14 @@ pub enum SessionError {
         /// serde's description, naming the field and position.
         source: serde_json::Error,
     },
+    /// A line of input that cannot be used.
+    #[error("stdin line {number}{problem}")]
+    Line {
+        /// Its number, from 1.
+        number: usize,
+        /// What is wrong with it, from `: …` or ` is …`.
+        problem: String,
+    },
     /// A setting outside its range.
     #[error("{setting} {problem}")]
     Setting {
@@ -55,6 +63,14 @@ pub enum SessionError {
         path: PathBuf,
         /// What does not fit.
         problem: String,
+    },
+    /// The environment of a user's config could not be built.
+    #[error("{source_name}: {source}")]
+    EnvConfig {
+        /// Where the config came from (`--env-config FILE`, `--env ID`).
+        source_name: String,
+        /// Why.
+        source: pegasus_envs::EnvError,
     },
     /// The environment, its config or the task could not be built.
     #[error(transparent)]

@@ -20,13 +20,25 @@ pub struct EpisodeReport {
     pub final_reward: f64,
 }
 
-/// The result of an evaluation.
-#[derive(Clone, Debug)]
+/// The result of an evaluation, as `eval --json` prints it.
+#[derive(Clone, Debug, Serialize)]
 pub struct EvalReport {
     /// V̂.
     pub objective: f64,
     /// Its standard error.
     pub standard_error: Option<f64>,
+    /// Scenarios evaluated.
+    pub scenarios: usize,
+    /// Their seed.
+    pub seed: u64,
+    /// Training or held-out.
+    pub split: pegasus_core::Split,
+    /// The environment id.
+    pub env: String,
+    /// Steps per episode.
+    pub horizon: usize,
+    /// The discount γ.
+    pub discount: f64,
     /// Steps simulated.
     pub steps: u64,
     /// Wall time of the evaluation.
@@ -36,9 +48,32 @@ pub struct EvalReport {
     /// Its threads or processes.
     pub workers: usize,
     /// Every scenario's payoff, in scenario order (if asked for).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub payoffs: Option<Vec<f64>>,
+    /// How many episodes the simulator ended (with `episodes`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub terminated_episodes: Option<usize>,
     /// Every scenario's episode (if asked for).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub episodes: Option<Vec<EpisodeReport>>,
+}
+
+impl std::fmt::Display for EvalReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let error = self
+            .standard_error
+            .map_or(String::new(), |e| format!(" ± {e}"));
+        let scenarios = ScenarioSet {
+            seed: self.seed,
+            split: self.split,
+            count: self.scenarios,
+        };
+        write!(
+            f,
+            "V̂ = {}{error} on {scenarios} ({} backend, {} workers; {} steps in {:.3} s)",
+            self.objective, self.backend, self.workers, self.steps, self.seconds
+        )
+    }
 }
 
 /// Evaluates `theta` for the task of `spec` on `scenarios`.
@@ -76,11 +111,20 @@ pub fn evaluate_policy(
     Ok(EvalReport {
         objective,
         standard_error: evaluation.standard_error(0),
+        scenarios: scenarios.count,
+        seed: scenarios.seed,
+        split: scenarios.split,
+        env: spec.env.clone(),
+        horizon: spec.horizon,
+        discount: spec.discount,
         steps: evaluation.steps(),
         seconds,
         backend: backend.name,
         workers: backend.workers,
         payoffs: want_payoffs.then(|| evaluation.payoffs(0).to_vec()),
+        terminated_episodes: episodes
+            .as_ref()
+            .map(|e| e.iter().filter(|e| e.terminated).count()),
         episodes,
     })
 }

@@ -24,15 +24,35 @@ pub struct Landscape {
 }
 
 /// V̂ at `points` points from `center − span·u` to `center + span·u`, `u` the unit
-/// vector along `direction`.
+/// vector along the parameters of the policy file `direction` (of the same class as
+/// the spec's), or along a random direction drawn from the scenarios' seed.
 pub fn landscape(
     spec: &TaskSpec,
     backend: &BackendSpec,
     center: &[f64],
-    direction: &[f64],
+    direction: Option<&std::path::Path>,
     points: usize,
     span: f64,
 ) -> Result<Landscape, SessionError> {
+    let direction = match direction {
+        Some(path) => {
+            let env = pegasus_envs::build(&spec.env, spec.env_config.as_ref())?;
+            let (policy, d) = crate::objective::policy_from_file(path, env.as_ref())?;
+            if policy != spec.policy {
+                return Err(SessionError::setting(
+                    "--direction",
+                    format!(
+                        "{} is a {} policy, --from a {} one",
+                        path.display(),
+                        policy.kind,
+                        spec.policy.kind
+                    ),
+                ));
+            }
+            d
+        }
+        None => pegasus_optim::Random::new(spec.scenarios.seed).normals(center.len()),
+    };
     let norm = direction.iter().map(|d| d * d).sum::<f64>().sqrt();
     if norm.is_nan() || norm <= 0.0 {
         return Err(SessionError::setting("--direction", "is zero"));
@@ -74,6 +94,38 @@ impl Landscape {
     /// The picture, as a self-contained SVG.
     pub fn svg(&self, m: usize) -> String {
         svg(&self.ts, &self.fixed, &self.fresh, m)
+    }
+
+    /// The points as JSON (`null` where V̂ is undefined).
+    pub fn points_json(&self) -> serde_json::Value {
+        let finite = crate::run::finite;
+        (0..self.ts.len())
+            .map(|i| {
+                serde_json::json!({
+                    "t": self.ts[i],
+                    "fixed": finite(self.fixed[i]),
+                    "fresh": finite(self.fresh[i]),
+                })
+            })
+            .collect()
+    }
+}
+
+impl std::fmt::Display for Landscape {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:>10} {:>22} {:>22}",
+            "t", "fixed scenarios", "fresh numbers"
+        )?;
+        for i in 0..self.ts.len() {
+            write!(
+                f,
+                "\n{:>10.4} {:>22.8} {:>22.8}",
+                self.ts[i], self.fixed[i], self.fresh[i]
+            )?;
+        }
+        Ok(())
     }
 }
 

@@ -8,7 +8,9 @@
 //! - [`optimize`]: the one run loop (ask → evaluate → tell → record → checkpoint →
 //!   stop?), shared by [`train`] and [`compare`]; [`reinforce`], the stochastic
 //!   baseline's episode loop.
-//! - [`evaluate_policy`], [`bench`] and [`landscape`] for the other commands.
+//! - [`evaluate_policy`], [`bench`], [`landscape`], [`environments`], [`lqg_optimum`]
+//!   and [`step_lines`] for the other commands, each with a report that prints itself
+//!   (`Display`) and serializes (`--json`).
 //!
 //! ```no_run
 //! use pegasus_core::{PolicyKind, PolicySpec, ScenarioSet, TaskSpec};
@@ -42,18 +44,24 @@ mod compare;
 mod error;
 mod eval;
 mod landscape;
+mod listing;
+mod lqg;
 mod objective;
 mod optimizer;
 mod reinforce;
 mod run;
+mod sim;
+mod spec;
 mod train;
 
 pub use bench::{BackendFigures, BenchConfig, BenchReport, RoundTrip, bench};
 pub use checkpoint::{Checkpoint, CheckpointError, FORMAT_VERSION, MAGIC};
-pub use compare::{CompareRow, compare};
+pub use compare::{CompareRow, Comparison, compare};
 pub use error::SessionError;
 pub use eval::{EpisodeReport, EvalReport, evaluate_policy};
 pub use landscape::{Landscape, landscape};
+pub use listing::{EnvironmentRow, environments};
+pub use lqg::{LqgReport, lqg_optimum};
 pub use objective::{
     BackendKind, BackendSpec, FarmSettings, build_evaluator, build_task, policy_from_file,
     read_json,
@@ -62,4 +70,6 @@ pub use optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 pub use pegasus_core::{Evaluator, TaskSpec};
 pub use reinforce::{reinforce, stochastic_kind};
 pub use run::{Report, RunDir, Trained, optimize, report, write_atomically};
+pub use sim::step_lines;
+pub use spec::{ObjectiveChoice, PolicyChoice, build_spec};
 pub use train::{TrainConfig, TrainSummary, run_identity, train};

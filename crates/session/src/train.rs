@@ -123,7 +123,6 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
             ),
         ));
     }
-    write_json(&out.join("task.json"), spec)?;
     let identity = run_identity(config);
 
     let trained = if config.optimizer == OptimizerName::Reinforce {
@@ -133,6 +132,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                 "reinforce runs keep no checkpoint",
             ));
         }
+        write_json(&out.join("task.json"), spec)?;
         let mut dir = RunDir::open(out, identity, None, config.progress)?;
         reinforce(
             spec,
@@ -162,6 +162,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
             )?;
             (optimizer, RunState::new(), 0)
         };
+        write_json(&out.join("task.json"), spec)?;
         let resume_after = config.resume.then_some(state.iterations);
         let mut dir = RunDir::open(out, identity, resume_after, config.progress)?;
         optimize(
@@ -214,4 +215,32 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
     };
     write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
+}
+
+impl std::fmt::Display for TrainSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let se = |e: Option<f64>| e.map_or(String::new(), |e| format!(" ± {e:.4}"));
+        let training = ScenarioSet::training(self.seed, self.scenarios);
+        let heldout = ScenarioSet::heldout(self.seed, self.heldout_scenarios);
+        writeln!(
+            f,
+            "{} on {}: V̂ = {}{} on {training}, {}{} on {heldout}",
+            self.optimizer,
+            self.env,
+            self.objective,
+            se(self.standard_error),
+            self.heldout_objective,
+            se(self.heldout_standard_error),
+        )?;
+        write!(
+            f,
+            "{} evaluations in {} batches ({} rollouts), {:.2} s ({}); policy in {}",
+            self.evaluations,
+            self.iterations,
+            self.rollouts,
+            self.seconds,
+            self.stop,
+            self.policy.display()
+        )
+    }
 }

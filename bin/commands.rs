@@ -1,0 +1,194 @@
+//! One function per command: the built config in, a library call, its report out
+//! (`Display` for people, JSON with `--json`).
+
+use std::io::Write;
+
+use anyhow::{Context, Result};
+use pegasus_core::{PolicyKind, ScenarioSet, Split};
+use pegasus_farm::WorkerOptions;
+use pegasus_session::{BenchConfig, TrainConfig};
+use serde_json::json;
+
+use crate::args::{
+    BenchArgs, CompareArgs, EnvArgs, EvalArgs, FarmArgs, LandscapeArgs, LqgOptimumArgs, TrainArgs,
+    WorkerArgs,
+};
+use crate::config;
+
+/// Prints `report` as JSON or for people.
+fn show<T: serde::Serialize + std::fmt::Display>(report: &T, as_json: bool) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    if as_json {
+        writeln!(out, "{}", serde_json::to_string(report)?)?;
+    } else {
+        writeln!(out, "{report}")?;
+    }
+    Ok(out.flush()?)
+}
+
+pub fn envs(as_json: bool) -> Result<()> {
+    for row in pegasus_session::environments()? {
+        show(&row, as_json)?;
+    }
+    Ok(())
+}
+
+pub fn sim_step(args: &EnvArgs) -> Result<()> {
+    let env = config::environment(args)?;
+    let stdout = std::io::BufWriter::new(std::io::stdout().lock());
+    Ok(pegasus_session::step_lines(
+        env.as_ref(),
+        std::io::stdin().lock(),
+        stdout,
+    )?)
+}
+
+pub fn eval(args: &EvalArgs) -> Result<()> {
+    let (spec, theta) = config::objective(
+        &args.objective,
+        Some(&args.policy),
+        PolicyKind::Linear,
+        None,
+    )?;
+    let split = if args.heldout {
+        Split::Heldout
+    } else {
+        Split::Training
+    };
+    let scenarios = ScenarioSet {
+        split,
+        ..spec.scenarios
+    };
+    let backend = config::backend(&args.objective)?;
+    let report = pegasus_session::evaluate_policy(
+        &spec,
+        &backend,
+        &theta,
+        &scenarios,
+        args.payoffs,
+        args.episodes,
+    )?;
+    show(&report, args.json)
+}
+
+pub fn train(args: &TrainArgs) -> Result<()> {
+    let bias = args.bias.choice();
+    let (spec, start) = config::objective(
+        &args.objective,
+        args.init.as_deref(),
+        args.policy_kind,
+        bias,
+    )?;
+    let summary = pegasus_session::train(&TrainConfig {
+        spec,
+        backend: config::backend(&args.objective)?,
+        optimizer: args.optimizer,
+        settings: config::hyperparameters(&args.search),
+        start,
+        budget: args.budget,
+        heldout: args.heldout_scenarios,
+        out: args.out.clone(),
+        resume: args.resume,
+        progress: args.progress,
+    })?;
+    show(&summary, args.json)
+}
+
+pub fn compare(args: &CompareArgs) -> Result<()> {
+    let bias = args.bias.choice();
+    let (spec, _) = config::objective(&args.objective, None, PolicyKind::Linear, bias)?;
+    let comparison = pegasus_session::compare(
+        &spec,
+        &config::backend(&args.objective)?,
+        &args.optimizers,
+        &config::hyperparameters(&args.search),
+        args.rollouts,
+        args.heldout_scenarios,
+    )?;
+    show(&comparison, args.json)
+}
+
+pub fn landscape(args: &LandscapeArgs) -> Result<()> {
+    let objective = &args.objective;
+    let (spec, center) =
+        config::objective(objective, args.from.as_deref(), PolicyKind::Linear, None)?;
+    let backend = config::backend(objective)?;
+    let line = pegasus_session::landscape(
+        &spec,
+        &backend,
+        &center,
+        args.direction.as_deref(),
+        args.points,
+        args.span,
+    )?;
+    let m = spec.scenarios.count;
+    std::fs::write(&args.svg, line.svg(m))
+        .with_context(|| format!("cannot write --svg {}", args.svg.display()))?;
+    if args.json {
+        let points = line.points_json();
+        println!(
+            "{}",
+            json!({"scenarios": m, "seed": objective.seed, "points": points, "svg": args.svg})
+        );
+    } else {
+        println!("{line}\ndrawn to {}", args.svg.display());
+    }
+    Ok(())
+}
+
+pub fn bench(args: &BenchArgs) -> Result<()> {
+    let (spec, thetas) = BenchConfig::workload(
+        &args.env,
+        args.policy.as_deref(),
+        args.horizon,
+        args.scenarios,
+        args.candidates,
+    )?;
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let report = pegasus_session::bench(&BenchConfig {
+        spec,
+        thetas,
+        farm_workers: args.farm_workers.clone(),
+        threads: args.threads.unwrap_or(threads),
+        repeats: args.repeats,
+        round_trips: args.round_trips,
+        farm: config::farm_settings(&FarmArgs {
+            stall_timeout: 2.0,
+            spin_us: 50,
+        })?,
+    })?;
+    show(&report, args.json)
+}
+
+pub fn lqg_optimum(args: &LqgOptimumArgs) -> Result<()> {
+    let config: Option<serde_json::Value> = match &args.env_config {
+        Some(path) => Some(pegasus_session::read_json(path, "environment config")?),
+        None => None,
+    };
+    let policy = match &args.policy {
+        Some(path) => Some((
+            path.as_path(),
+            pegasus_session::read_json(path, "policy file")?,
+        )),
+        None => None,
+    };
+    let report =
+        pegasus_session::lqg_optimum(config.as_ref(), policy).with_context(|| {
+            match &args.env_config {
+                Some(path) => format!("--env-config {}", path.display()),
+                None => "the default system".to_string(),
+            }
+        })?;
+    show(&report, args.json)
+}
+
+pub fn worker(args: &WorkerArgs) -> Result<()> {
+    let options = WorkerOptions::new(
+        args.prefix.clone(),
+        args.root.clone(),
+        args.run_id,
+        args.slot,
+        args.parent_pid,
+    );
+    pegasus_farm::serve(&options).with_context(|| format!("worker {}", args.slot))
+}

@@ -1,0 +1,91 @@
+//! `lqg-optimum`: the closed-form LQG solution, and a policy's exact cost.
+
+use nalgebra::DMatrix;
+use pegasus_core::PolicyFile;
+use serde::Serialize;
+
+use crate::error::SessionError;
+
+/// The optimum of an LQG system, and a policy's exact cost if one was given.
+#[derive(Clone, Debug, Serialize)]
+pub struct LqgReport {
+    /// K, with u = −K x̂.
+    pub optimal_gain: Vec<Vec<f64>>,
+    /// The steady-state Kalman gain L.
+    pub kalman_gain: Vec<Vec<f64>>,
+    /// J*.
+    pub optimal_average_cost: f64,
+    /// The full-state LQR cost tr(PW).
+    pub lqr_average_cost: f64,
+    /// The optimal controller as a policy file.
+    pub optimal_policy: PolicyFile,
+    /// The policy's exact average cost (null when its closed loop is unstable).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub policy_average_cost: Option<Option<f64>>,
+    /// Whether the policy's closed loop is stable.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub policy_closed_loop_stable: Option<bool>,
+}
+
+/// A matrix as nested rows.
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.row_iter().map(|r| r.iter().copied().collect()).collect()
+}
+
+/// Solves the system of `config` (the double integrator by default), with the exact
+/// cost of `policy`'s gain (the file's path names it in errors).
+pub fn lqg_optimum(
+    config: Option<&serde_json::Value>,
+    policy: Option<(&std::path::Path, PolicyFile)>,
+) -> Result<LqgReport, SessionError> {
+    let lqg = pegasus_envs::lqg(config)?;
+    let optimum = lqg.optimum();
+    let cost = match policy {
+        None => None,
+        Some((path, file)) => {
+            let gain = lqg
+                .gain_of_policy(&file)
+                .map_err(|e| SessionError::Policy {
+                    path: path.to_path_buf(),
+                    problem: e.to_string(),
+                })?;
+            Some(lqg.average_cost_of_policy(&gain))
+        }
+    };
+    Ok(LqgReport {
+        optimal_gain: rows(&optimum.gain),
+        kalman_gain: rows(&optimum.kalman_gain),
+        optimal_average_cost: optimum.average_cost,
+        lqr_average_cost: optimum.lqr_average_cost,
+        optimal_policy: lqg.optimal_policy_file(),
+        policy_average_cost: cost,
+        policy_closed_loop_stable: cost.map(|c| c.is_some()),
+    })
+}
+
+impl std::fmt::Display for LqgReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "optimal gain K (u = −K x̂): {:?}", self.optimal_gain)?;
+        writeln!(f, "Kalman gain L:              {:?}", self.kalman_gain)?;
+        writeln!(
+            f,
+            "optimal average cost J*:    {}",
+            self.optimal_average_cost
+        )?;
+        write!(f, "full-state LQR cost tr(PW): {}", self.lqr_average_cost)?;
+        match self.policy_average_cost {
+            Some(Some(cost)) => write!(
+                f,
+                "\npolicy average cost:        {cost} ({:+.3}% over J*)",
+                100.0 * (cost / self.optimal_average_cost - 1.0)
+            ),
+            Some(None) => {
+                write!(
+                    f,
+                    "\npolicy average cost:        unbounded (the closed loop is unstable)"
+                )
+            }
+            None => Ok(()),
+        }
+    }
+}

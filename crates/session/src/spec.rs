@@ -1,0 +1,87 @@
+//! From the choices a user makes (environment, config, policy, horizon, scenarios) to
+//! a validated task spec and a starting θ: what the command line and the Python module
+//! both build first.
+
+use std::path::Path;
+
+use pegasus_core::{PolicyKind, PolicySpec, ScenarioSet, TaskSpec};
+
+use crate::error::SessionError;
+use crate::objective::policy_from_file;
+
+/// Where the policy comes from.
+#[derive(Clone, Copy, Debug)]
+pub enum PolicyChoice<'a> {
+    /// A policy file: its class and its θ.
+    File(&'a Path),
+    /// A class, from θ = 0; `bias: None` takes the environment's default.
+    Class {
+        /// The family.
+        kind: PolicyKind,
+        /// With an offset `b`?
+        bias: Option<bool>,
+    },
+}
+
+/// What a user chooses for an objective.
+#[derive(Clone, Debug)]
+pub struct ObjectiveChoice<'a> {
+    /// The environment id.
+    pub env: &'a str,
+    /// Its parameters over the defaults (a JSON object).
+    pub env_config: Option<serde_json::Value>,
+    /// Where the config came from, for messages (`--env-config FILE`).
+    pub env_config_source: &'a str,
+    /// The policy.
+    pub policy: PolicyChoice<'a>,
+    /// Steps per episode (the environment's default if `None`).
+    pub horizon: Option<usize>,
+    /// The discount γ.
+    pub discount: f64,
+    /// The scenarios' seed.
+    pub seed: u64,
+    /// How many scenarios.
+    pub scenarios: usize,
+}
+
+/// The task spec of `choice`, checked by building its task, and the starting θ.
+pub fn build_spec(choice: &ObjectiveChoice<'_>) -> Result<(TaskSpec, Vec<f64>), SessionError> {
+    if !(choice.discount > 0.0 && choice.discount <= 1.0) {
+        return Err(SessionError::setting(
+            "--discount",
+            format!("the discount must lie in (0, 1], not {}", choice.discount),
+        ));
+    }
+    let env = pegasus_envs::build(choice.env, choice.env_config.as_ref()).map_err(|source| {
+        SessionError::EnvConfig {
+            source_name: choice.env_config_source.to_string(),
+            source,
+        }
+    })?;
+    let (policy, theta) = match choice.policy {
+        PolicyChoice::File(path) => {
+            let (policy, theta) = policy_from_file(path, env.as_ref())?;
+            (policy, Some(theta))
+        }
+        PolicyChoice::Class { kind, bias } => {
+            let bias = match bias {
+                Some(bias) => bias,
+                None => pegasus_envs::info(choice.env)?.default_bias,
+            };
+            (PolicySpec { kind, bias }, None)
+        }
+    };
+    let spec = TaskSpec {
+        env: choice.env.to_string(),
+        env_config: choice.env_config.clone(),
+        policy,
+        horizon: choice
+            .horizon
+            .unwrap_or_else(|| env.simulator().default_horizon()),
+        discount: choice.discount,
+        scenarios: ScenarioSet::training(choice.seed, choice.scenarios),
+    };
+    let task = pegasus_envs::build_task(&spec)?;
+    let theta = theta.unwrap_or_else(|| vec![0.0; task.dim()]);
+    Ok((spec, theta))
+}
