@@ -255,13 +255,16 @@ pub struct TrainArgs {
     pub optimizer: OptimizerName,
     #[command(flatten)]
     pub search: SearchArgs,
-    /// Directory for policy.json, summary.json, history.jsonl and checkpoint.json
+    /// Directory for policy.json, summary.json, history.jsonl, checkpoint.bin and task.json
     /// (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Continue the run whose checkpoint.json is in --out (same arguments otherwise).
-    #[arg(long)]
+    /// Continue the run whose checkpoint.bin is in --out (same arguments otherwise).
+    #[arg(long, conflicts_with = "overwrite")]
     pub resume: bool,
+    /// Replace the run already in --out (without it, a used --out is refused).
+    #[arg(long)]
+    pub overwrite: bool,
     /// Objective evaluations allowed (one per candidate, each m rollouts); episodes
     /// for reinforce.
     #[arg(long, value_name = "N", default_value_t = 2000, value_parser = positive_count, allow_negative_numbers = true)]

@@ -89,6 +89,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         heldout: args.heldout_scenarios,
         out: args.out.clone(),
         resume: args.resume,
+        overwrite: args.overwrite,
         progress: args.progress,
     })?;
     show(&summary, args.json)

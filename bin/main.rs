@@ -19,10 +19,7 @@ fn main() -> ExitCode {
             return ExitCode::SUCCESS;
         }
         Err(err) => {
-            // clap's first line names the flag and the value; the usage lines follow.
-            let rendered = err.render().to_string();
-            let first = rendered.lines().next().unwrap_or("error: bad arguments");
-            eprintln!("{first}");
+            eprintln!("{}", clap_line(&err));
             return ExitCode::from(2);
         }
     };
@@ -45,6 +42,64 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// clap's error as one line that says it all: every missing flag by name, and the
+/// suggestion or the valid values that clap would print on later lines.
+fn clap_line(err: &clap::Error) -> String {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    let strings = |kind| match err.get(kind) {
+        Some(ContextValue::Strings(values)) => values.clone(),
+        Some(ContextValue::String(value)) => vec![value.clone()],
+        _ => Vec::new(),
+    };
+    let quoted = |values: Vec<String>| {
+        let values: Vec<String> = values.into_iter().map(|v| format!("'{v}'")).collect();
+        values.join(", ")
+    };
+    if err.kind() == ErrorKind::MissingRequiredArgument {
+        // "Usage: pegasus train --env <ID> …": the words before the first flag.
+        let usage = err
+            .get(ContextKind::Usage)
+            .map(|u| u.to_string())
+            .unwrap_or_default();
+        let command: Vec<&str> = usage
+            .split_whitespace()
+            .skip_while(|w| *w != "pegasus")
+            .skip(1)
+            .take_while(|w| !w.starts_with(['-', '<', '[']))
+            .collect();
+        let mut missing = strings(ContextKind::InvalidArg);
+        let last = missing.pop().unwrap_or_default();
+        let list = match missing.is_empty() {
+            true => last,
+            false => format!("{} and {last}", missing.join(", ")),
+        };
+        return format!("error: {} needs {list}", command.join(" "));
+    }
+    let rendered = err.render().to_string();
+    let mut line = rendered
+        .lines()
+        .next()
+        .unwrap_or("error: bad arguments")
+        .to_string();
+    let suggested = [
+        ContextKind::SuggestedArg,
+        ContextKind::SuggestedSubcommand,
+        ContextKind::SuggestedValue,
+    ]
+    .into_iter()
+    .flat_map(strings)
+    .collect::<Vec<_>>();
+    if !suggested.is_empty() {
+        line.push_str(&format!("; did you mean {}?", quoted(suggested)));
+    } else if !line.contains("possible values") {
+        let valid = strings(ContextKind::ValidValue);
+        if !valid.is_empty() {
+            line.push_str(&format!("; possible values: {}", valid.join(", ")));
+        }
+    }
+    line
 }
 
 /// The error and its causes on one line, leaving out a cause whose text the line

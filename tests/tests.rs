@@ -8,6 +8,7 @@ mod commands;
 mod conformance;
 mod determinism;
 mod farm;
+mod first_contact;
 mod gymnasium_fixtures;
 mod lqg;
 mod optimizers;

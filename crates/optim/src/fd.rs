@@ -97,6 +97,9 @@ pub struct FiniteDifference {
     previous: Option<(Vec<f64>, Vec<f64>)>,
     /// BFGS inverse Hessian of −V̂, row-major; `None` until the first update.
     inverse_hessian: Option<Vec<f64>>,
+    /// The best difference point seen that beat the iterate of its time: where the
+    /// search restarts rather than declare convergence below it.
+    best_probe: Option<(Vec<f64>, f64)>,
     rel_step: f64,
     /// Length of the last accepted step, for scaling gradient directions.
     step_length: f64,
@@ -129,6 +132,7 @@ impl FiniteDifference {
             gradient: None,
             previous: None,
             inverse_hessian: None,
+            best_probe: None,
             phase: Phase::Gradient,
             pending: 0,
             note: String::new(),
@@ -207,6 +211,52 @@ impl FiniteDifference {
         }
     }
 
+    /// Keeps the best of the difference points `values` (laid out as
+    /// [`FiniteDifference::gradient_points`] lays them out, after the centre) if it beats
+    /// the iterate's `fx` and every point kept before.
+    fn remember_best_probe(&mut self, values: &[f64], h: &[f64], fx: f64) {
+        let central = self.config.scheme == Scheme::Central;
+        let kept = self.best_probe.as_ref().map_or(fx, |(_, v)| v.max(fx));
+        let best = values
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite() && **v > kept)
+            .fold(None, |best: Option<(usize, f64)>, (k, &v)| match best {
+                Some((_, bv)) if bv >= v => best,
+                _ => Some((k, v)),
+            });
+        if let Some((k, value)) = best {
+            let (i, sign) = match central {
+                true => (k / 2, if k % 2 == 0 { 1.0 } else { -1.0 }),
+                false => (k, 1.0),
+            };
+            let mut point = self.x.clone();
+            point[i] += sign * h[i];
+            self.best_probe = Some((point, value));
+        }
+    }
+
+    /// If a difference point beat the iterate (`fx`), moves there with fresh settings
+    /// and returns true: the search ends only where nothing it evaluated was better,
+    /// so the value it converges at is the value of its result.
+    fn restart_from_best_probe(&mut self, fx: f64) -> bool {
+        match self.best_probe.take() {
+            Some((point, value)) if value > fx => {
+                self.x = point;
+                self.fx = Some(value);
+                self.previous = None;
+                self.inverse_hessian = None;
+                self.gradient = None;
+                self.rel_step = self.config.rel_step;
+                self.scale = 1.0;
+                self.phase = Phase::Gradient;
+                self.note = format!("restart from a better difference point, V̂ = {value}");
+                true
+            }
+            _ => false,
+        }
+    }
+
     fn tell_gradient(&mut self, values: &[f64]) {
         let (fx, rest) = match self.fx {
             Some(fx) => (fx, values),
@@ -233,9 +283,13 @@ impl FiniteDifference {
                 }
             })
             .collect();
+        self.remember_best_probe(rest, &h, fx);
         let norm = dot(&gradient, &gradient).sqrt();
         if norm == 0.0 || !norm.is_finite() {
             let what = if norm == 0.0 { "zero" } else { "not finite" };
+            if self.restart_from_best_probe(fx) {
+                return;
+            }
             self.converged = Some(format!(
                 "converged: the finite-difference gradient is {what} at V̂ = {fx}"
             ));
@@ -315,8 +369,9 @@ impl FiniteDifference {
             };
             self.gradient = Some(gradient);
             self.note = "no quasi-Newton trial improved; trying the gradient".into();
-        } else if self.rel_step <= MIN_REL_STEP
-            || self.scale * self.step_length < self.config.min_step
+        } else if (self.rel_step <= MIN_REL_STEP
+            || self.scale * self.step_length < self.config.min_step)
+            && !self.restart_from_best_probe(fx)
         {
             self.converged = Some(format!(
                 "converged: no step along the gradient improves V̂ = {fx} (h = {:.1e})",

@@ -60,18 +60,24 @@ pub struct EvalReport {
 
 impl std::fmt::Display for EvalReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let error = self
-            .standard_error
-            .map_or(String::new(), |e| format!(" ± {e}"));
         let scenarios = ScenarioSet {
             seed: self.seed,
             split: self.split,
             count: self.scenarios,
         };
+        let noun = if self.backend == "inproc" {
+            "thread"
+        } else {
+            "worker"
+        };
         write!(
             f,
-            "V̂ = {}{error} on {scenarios} ({} backend, {} workers; {} steps in {:.3} s)",
-            self.objective, self.backend, self.workers, self.steps, self.seconds
+            "V̂ = {} on {scenarios} ({}, {}; {} steps in {:.3} s)",
+            crate::human::estimate(self.objective, self.standard_error),
+            self.backend,
+            crate::human::count(self.workers, noun),
+            self.steps,
+            self.seconds
         )
     }
 }

@@ -36,6 +36,8 @@ pub struct TrainConfig {
     pub out: PathBuf,
     /// Continue the run whose checkpoint is in `out`.
     pub resume: bool,
+    /// Replace a run already in `out` (otherwise refused).
+    pub overwrite: bool,
     /// A line per batch on stderr.
     pub progress: bool,
 }
@@ -103,10 +105,47 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), SessionError> {
     write_atomically(path, text.as_bytes())
 }
 
+/// The files a run writes into its directory.
+pub const RUN_FILES: [&str; 5] = [
+    "task.json",
+    RunDir::HISTORY,
+    RunDir::CHECKPOINT,
+    "policy.json",
+    "summary.json",
+];
+
+/// Refuses to start a new run in a directory that holds another (never deleting a
+/// result nobody asked to delete), or, with `overwrite`, removes that run's files.
+fn claim_run_dir(out: &Path, resume: bool, overwrite: bool) -> Result<(), SessionError> {
+    let present: Vec<&str> = RUN_FILES
+        .into_iter()
+        .filter(|name| out.join(name).exists())
+        .collect();
+    if resume || present.is_empty() {
+        return Ok(());
+    }
+    if !overwrite {
+        return Err(SessionError::setting(
+            "--out",
+            format!(
+                "{} holds another run ({}): continue it with --resume, replace it with --overwrite, or choose another --out",
+                out.display(),
+                present.join(", ")
+            ),
+        ));
+    }
+    for name in present {
+        let path = out.join(name);
+        std::fs::remove_file(&path).map_err(SessionError::io("remove", &path))?;
+    }
+    Ok(())
+}
+
 /// Runs `config` to the end and writes the run directory: `task.json`,
 /// `history.jsonl`, `checkpoint.bin`, `policy.json` and `summary.json`.
 pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
     let out = &config.out;
+    claim_run_dir(out, config.resume, config.overwrite)?;
     std::fs::create_dir_all(out).map_err(SessionError::io("create --out", out))?;
     let spec = &config.spec;
     let training = spec.scenarios;
@@ -219,18 +258,16 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
 
 impl std::fmt::Display for TrainSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let se = |e: Option<f64>| e.map_or(String::new(), |e| format!(" ± {e:.4}"));
+        use crate::human::estimate;
         let training = ScenarioSet::training(self.seed, self.scenarios);
         let heldout = ScenarioSet::heldout(self.seed, self.heldout_scenarios);
         writeln!(
             f,
-            "{} on {}: V̂ = {}{} on {training}, {}{} on {heldout}",
+            "{} on {}: V̂ = {} on {training}, {} on {heldout}",
             self.optimizer,
             self.env,
-            self.objective,
-            se(self.standard_error),
-            self.heldout_objective,
-            se(self.heldout_standard_error),
+            estimate(self.objective, self.standard_error),
+            estimate(self.heldout_objective, self.heldout_standard_error),
         )?;
         write!(
             f,
