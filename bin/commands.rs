@@ -125,16 +125,18 @@ pub fn landscape(args: &LandscapeArgs) -> Result<()> {
     let m = spec.scenarios.count;
     std::fs::write(&args.svg, line.svg(m))
         .with_context(|| format!("cannot write --svg {}", args.svg.display()))?;
+    let mut out = std::io::stdout().lock();
     if args.json {
         let points = line.points_json();
-        println!(
+        writeln!(
+            out,
             "{}",
             json!({"scenarios": m, "seed": objective.seed, "points": points, "svg": args.svg})
-        );
+        )?;
     } else {
-        println!("{line}\ndrawn to {}", args.svg.display());
+        writeln!(out, "{line}\ndrawn to {}", args.svg.display())?;
     }
-    Ok(())
+    Ok(out.flush()?)
 }
 
 pub fn bench(args: &BenchArgs) -> Result<()> {

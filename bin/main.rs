@@ -23,6 +23,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if !matches!(cli.command, Command::Worker(_)) {
+        pegasus_session::stop_on_signals();
+    }
     let result = match &cli.command {
         Command::Envs { json } => commands::envs(*json),
         Command::Sim(SimCommand::Step { env }) => commands::sim_step(env),
@@ -37,6 +40,12 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) if is_broken_pipe(&err) => ExitCode::SUCCESS,
+        Err(_) if pegasus_core::stop_requested().is_some() => {
+            let signal = pegasus_core::stop_requested().unwrap_or(libc::SIGINT);
+            let name = pegasus_session::signal_name(signal);
+            eprintln!("error: stopped by {name}; what was written so far is kept");
+            ExitCode::from((128 + signal) as u8)
+        }
         Err(err) => {
             eprintln!("error: {}", one_line(&err));
             ExitCode::FAILURE

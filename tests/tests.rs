@@ -12,5 +12,7 @@ mod first_contact;
 mod gymnasium_fixtures;
 mod lqg;
 mod optimizers;
+mod reference_fixtures;
+mod signals;
 mod trained;
 mod training;

@@ -64,6 +64,7 @@ mod scenario;
 mod simulator;
 mod spec;
 mod statistics;
+mod stop;
 mod task;
 
 pub use evaluation::{
@@ -79,4 +80,5 @@ pub use simulator::{
 };
 pub use spec::{PolicySpec, SpecError, TaskSpec};
 pub use statistics::ObservationStatistics;
+pub use stop::{request_stop, stop_requested};
 pub use task::{Environment, NoiseCache, Task, TaskError};

@@ -403,8 +403,10 @@ impl PolicyClass {
 /// The policy file of the command-line contract:
 /// `{"kind", "input_dim", "output_dim", "weights": [[rows]], "bias": [..]}`, plus
 /// `log_std` for gaussian policies and the `env` it was trained on. A linear policy
-/// without `bias` is a pure gain `u = W·x`. Unknown fields are ignored.
+/// without `bias` is a pure gain `u = W·x`. Unknown fields are refused (a misspelt
+/// `"bais"` would otherwise drop the bias silently).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PolicyFile {
     /// The policy family.
     pub kind: PolicyKind,

@@ -106,6 +106,15 @@ pub enum EnvError {
         /// What serde found, naming the field.
         error: serde_json::Error,
     },
+    /// The configuration is not a JSON object (serde would read a list as the
+    /// fields in order, silently).
+    #[error("bad configuration for {env}: it must be a JSON object of named fields, not {found}")]
+    NotAnObject {
+        /// The environment id.
+        env: &'static str,
+        /// What it is, shortened.
+        found: String,
+    },
     /// The configuration parsed but its values do not make an environment.
     #[error("bad configuration for {env}: {error}")]
     Config {
@@ -197,6 +206,14 @@ fn parse<C: DeserializeOwned + Default>(
 ) -> Result<C, EnvError> {
     match config {
         None => Ok(C::default()),
+        Some(value) if !value.is_object() => {
+            let text = value.to_string();
+            let found = match text.char_indices().nth(40) {
+                Some((cut, _)) => format!("{}…", &text[..cut]),
+                None => text,
+            };
+            Err(EnvError::NotAnObject { env, found })
+        }
         Some(value) => C::deserialize(value).map_err(|error| EnvError::Parse { env, error }),
     }
 }

@@ -291,6 +291,9 @@ impl Farm {
                     timeout: self.options.startup_timeout,
                 });
             }
+            if let Some(signal) = pegasus_core::stop_requested() {
+                return Err(FarmError::Interrupted(signal));
+            }
             let _ = self.woken.timed_wait(|_| {}, TICK);
         }
         Ok(())
@@ -607,6 +610,9 @@ impl Farm {
                 self.publish(kind, batch_id, scenarios, thetas, &recovery)?;
                 self.stats.recoveries += 1;
                 outstanding.extend(recovery);
+            }
+            if let Some(signal) = pegasus_core::stop_requested() {
+                return Err(FarmError::Interrupted(signal));
             }
             let arrived = || self.results.has_samples().unwrap_or(true);
             spin_then_block(&self.woken, spin, TICK, arrived)?;

@@ -93,6 +93,9 @@ pub enum FarmError {
     /// The batch does not fit the protocol's limits.
     #[error("{0}")]
     Limits(String),
+    /// A signal asked the process to stop (the farm stops its workers as it goes).
+    #[error("stopped by signal {0}")]
+    Interrupted(i32),
     /// The coordinator went away (worker side).
     #[error("the coordinator is gone")]
     CoordinatorGone,

@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::Node;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::prelude::{ServiceName, ipc};
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
@@ -147,8 +147,10 @@ pub(crate) fn spin_then_block(
         // workers on 2 vCPUs), a spinner must not keep a core from the one it waits for.
         std::thread::yield_now();
     }
-    listener
-        .timed_wait(|_| {}, tick)
-        .map_err(|e| FarmError::ipc("wait for a notification", e))?;
-    Ok(false)
+    match listener.timed_wait(|_| {}, tick) {
+        // A signal (Ctrl-Z then fg, a stop request) cut the wait short: a wake-up
+        // like any other, after which the caller looks at its peers and its stop flag.
+        Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(false),
+        Err(e) => Err(FarmError::ipc("wait for a notification", e)),
+    }
 }

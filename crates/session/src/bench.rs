@@ -118,7 +118,9 @@ impl BenchConfig {
             _ => theta,
         };
         if candidates > 1 && base.iter().all(|w| *w == 0.0) {
-            eprintln!("note: a zero policy makes every candidate the same");
+            crate::run::tell_user(format_args!(
+                "note: a zero policy makes every candidate the same"
+            ));
         }
         let thetas = (0..candidates)
             .flat_map(|c| base.iter().map(move |w| w * (1.0 + 0.001 * c as f64)))

@@ -101,6 +101,9 @@ pub enum SessionError {
         /// The second.
         second: f64,
     },
+    /// SIGINT or SIGTERM stopped the run (after its last checkpoint).
+    #[error("stopped by {} (the run directory holds the last checkpoint)", signal_name(*.0))]
+    Interrupted(i32),
     /// A checkpoint could not be used.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
@@ -138,5 +141,14 @@ pub(crate) fn positive(setting: &'static str, value: f64) -> Result<f64, Session
             setting,
             format!("must be a positive number, not {value}"),
         ))
+    }
+}
+
+/// `SIGINT`, `SIGTERM`, or the number.
+pub fn signal_name(signal: i32) -> String {
+    match signal {
+        libc::SIGINT => "SIGINT".into(),
+        libc::SIGTERM => "SIGTERM".into(),
+        other => format!("signal {other}"),
     }
 }

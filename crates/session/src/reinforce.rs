@@ -84,6 +84,7 @@ pub fn reinforce(
                 "reinforce: an episode returned a non-finite payoff",
             ));
         }
+        crate::signals::check()?;
         let update = learner.update(&returns, &scores);
         episodes += batch;
         updates += 1;
@@ -96,10 +97,10 @@ pub fn reinforce(
                 "seconds": started.elapsed().as_secs_f64(),
             }))?;
             if dir.progress() {
-                eprintln!(
+                crate::run::tell_user(format_args!(
                     "update {updates:>5}  episodes {episodes:>7}  mean return {:<24}",
                     update.mean_return
-                );
+                ));
             }
         }
     }

@@ -45,6 +45,12 @@ pub struct RunDir {
     progress: bool,
 }
 
+/// Writes a line for the user on stderr. A closed or full stderr (`2>/dev/full`) must
+/// not stop a run: the line is dropped.
+pub(crate) fn tell_user(line: std::fmt::Arguments<'_>) {
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
 /// The number as JSON, or null when it is not finite.
 pub(crate) fn finite(x: f64) -> serde_json::Value {
     if x.is_finite() {
@@ -219,14 +225,15 @@ pub fn optimize(
             if let Some(dir) = run_dir.as_deref_mut() {
                 let faulted = *faults.borrow().0;
                 dir.record(&line, optimizer, state, faulted)?;
+                crate::signals::check()?;
                 if dir.progress {
-                    eprintln!(
+                    tell_user(format_args!(
                         "batch {:>4}  evaluations {:>7}  best {:<24}  {}",
                         p.iteration, p.evaluations, p.best_value, p.note
-                    );
+                    ));
                 }
             }
-            Ok(())
+            crate::signals::check()
         };
         pegasus_optim::run(
             &mut optimizer,
@@ -246,9 +253,9 @@ pub fn optimize(
         return Err(SessionError::AllFaulted(fault));
     }
     if let Some(fault) = first_fault {
-        eprintln!(
+        tell_user(format_args!(
             "warning: {faulted} candidates had non-finite payoffs and were ranked last (first: {fault})"
-        );
+        ));
     }
     Ok(Trained {
         theta: state.best,

@@ -1,0 +1,33 @@
+//! SIGINT and SIGTERM as requests to stop cleanly: the run loop stops after the next
+//! checkpoint, a farm stops its workers and removes its shared memory, and the command
+//! exits with 128 + the signal. A second signal exits at once.
+
+/// Installs the handlers; call once, early, in the command-line process (not in
+/// workers, which leave the decision to their coordinator).
+pub fn stop_on_signals() {
+    for signal in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: the handler only does an atomic swap and, the second time, `_exit`;
+        // both are async-signal-safe.
+        unsafe {
+            let mut action: libc::sigaction = std::mem::zeroed();
+            action.sa_sigaction = on_signal as *const () as libc::sighandler_t;
+            libc::sigemptyset(&mut action.sa_mask);
+            libc::sigaction(signal, &action, std::ptr::null_mut());
+        }
+    }
+}
+
+extern "C" fn on_signal(signal: libc::c_int) {
+    if pegasus_core::request_stop(signal).is_some() {
+        // SAFETY: `_exit` is async-signal-safe; a second Ctrl-C means now.
+        unsafe { libc::_exit(128 + signal) };
+    }
+}
+
+/// The signal a stop was requested for, as an error once the loop has stopped.
+pub(crate) fn check() -> Result<(), crate::SessionError> {
+    match pegasus_core::stop_requested() {
+        Some(signal) => Err(crate::SessionError::Interrupted(signal)),
+        None => Ok(()),
+    }
+}
