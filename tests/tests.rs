@@ -10,6 +10,7 @@ mod determinism;
 mod farm;
 mod first_contact;
 mod gymnasium_fixtures;
+mod hostile_input;
 mod lqg;
 mod optimizers;
 mod reference_fixtures;

@@ -261,8 +261,10 @@ impl NoiseTape {
             self.horizon
         );
         let target = (t + 1).max(2 * self.steps_filled).max(64).min(self.horizon);
+        // Exact: the tape's capacity never exceeds the horizon's numbers, which is what
+        // the noise budget counts.
         self.values
-            .reserve((target - self.steps_filled) * self.per_step.total());
+            .reserve_exact((target - self.steps_filled) * self.per_step.total());
         for _ in self.steps_filled..target {
             push_draws(&mut self.rng, self.per_step, &mut self.values);
         }
@@ -298,6 +300,23 @@ impl ScenarioNoise {
     /// Bytes held by this scenario's numbers.
     pub fn bytes(&self) -> usize {
         self.reset.capacity() * size_of::<f64>() + self.env.bytes() + self.policy.bytes()
+    }
+
+    /// The most memory one kept scenario can take: its slot (the struct with its two
+    /// generators), its numbers up to the horizon, and the allocator's bookkeeping for
+    /// its three buffers. What a noise budget must count (the numbers alone undercount
+    /// a short horizon twentyfold).
+    pub fn footprint(reset: Draws, env_step: Draws, policy_step: Draws, horizon: usize) -> usize {
+        /// Bytes glibc's malloc adds to each allocation, at most.
+        const ALLOCATION_OVERHEAD: usize = 16;
+        let per_step = env_step.total() + policy_step.total();
+        let numbers = horizon
+            .saturating_mul(per_step)
+            .saturating_add(reset.total())
+            .saturating_mul(size_of::<f64>());
+        numbers
+            .saturating_add(size_of::<Option<ScenarioNoise>>())
+            .saturating_add(3 * ALLOCATION_OVERHEAD)
     }
 }
 

@@ -200,11 +200,16 @@ impl Task {
         self.policy.param_count()
     }
 
-    /// Bytes of noise one scenario holds once its rollouts reached the horizon.
+    /// The most memory one scenario's kept noise takes (see
+    /// [`ScenarioNoise::footprint`]).
     pub fn noise_bytes_per_scenario(&self) -> usize {
         let sim = self.simulator();
-        let per_step = sim.step_draws().total() + self.policy.step_draws().total();
-        (sim.reset_draws().total() + self.horizon.steps * per_step) * size_of::<f64>()
+        ScenarioNoise::footprint(
+            sim.reset_draws(),
+            sim.step_draws(),
+            self.policy.step_draws(),
+            self.horizon.steps,
+        )
     }
 
     /// The payoffs of the candidates `thetas` (`K × dim`, row after row) on the
@@ -311,7 +316,7 @@ fn payoffs_of<S: Simulator>(
         after_scenario();
     };
     let draw = |j: usize| task.noise(sim, scenarios, j);
-    let bytes = len * task.noise_bytes_per_scenario();
+    let bytes = len.saturating_mul(task.noise_bytes_per_scenario());
     match cache.hold(scenarios, range.clone(), bytes) {
         Some(held) => {
             for (slot, j) in held.iter_mut().zip(range.clone()) {

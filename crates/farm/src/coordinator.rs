@@ -269,28 +269,11 @@ impl Farm {
 
     /// Waits for every started worker to report ready.
     fn wait_until_ready(&mut self) -> Result<(), FarmError> {
-        let deadline = Instant::now() + self.options.startup_timeout;
         while self.workers.iter().any(|w| !w.ready) {
             self.drain(|_, _, _| Ok(()))?;
-            for worker in &mut self.workers {
-                if let Ok(Some(status)) = worker.child.try_wait() {
-                    return Err(FarmError::StartupExit {
-                        slot: worker.slot,
-                        status: status.to_string(),
-                    });
-                }
-            }
-            if Instant::now() > deadline {
-                return Err(FarmError::StartupTimeout {
-                    slots: self
-                        .workers
-                        .iter()
-                        .filter(|w| !w.ready)
-                        .map(|w| w.slot)
-                        .collect(),
-                    timeout: self.options.startup_timeout,
-                });
-            }
+            // A worker that dies or stays silent while it starts is replaced like one
+            // that fails later, within the run's failure allowance.
+            self.reap(&[])?;
             if let Some(signal) = pegasus_core::stop_requested() {
                 return Err(FarmError::Interrupted(signal));
             }

@@ -1,7 +1,5 @@
 //! What can go wrong in the farm, each naming the worker or resource involved.
 
-use std::time::Duration;
-
 /// A farm failure.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -24,6 +22,12 @@ pub enum FarmError {
         /// The cause.
         source: std::io::Error,
     },
+    /// The temporary directory, where runs keep their iceoryx2 files, is missing.
+    #[error("the temporary directory {path} (TMPDIR) does not exist")]
+    NoTempDir {
+        /// The directory.
+        path: String,
+    },
     /// A worker process could not be started.
     #[error("cannot start worker {slot} ({program}): {source}")]
     Spawn {
@@ -33,22 +37,6 @@ pub enum FarmError {
         program: String,
         /// The cause.
         source: std::io::Error,
-    },
-    /// A worker exited before it was ready.
-    #[error("worker {slot} exited during startup ({status})")]
-    StartupExit {
-        /// The worker slot.
-        slot: u32,
-        /// How it exited.
-        status: String,
-    },
-    /// Workers did not report ready in time.
-    #[error("workers {slots:?} did not report ready within {timeout:?}")]
-    StartupTimeout {
-        /// The slots that stayed silent.
-        slots: Vec<u32>,
-        /// How long the coordinator waited.
-        timeout: Duration,
     },
     /// A worker speaks another protocol version.
     #[error(

@@ -39,6 +39,13 @@ impl RunSpace {
         let pid = std::process::id();
         let n = SEQUENCE.fetch_add(1, Ordering::Relaxed);
         let name = format!("{TAG}{pid}x{n}");
+        let temp = std::env::temp_dir();
+        if !temp.is_dir() {
+            // Never create the temporary directory itself (TMPDIR=/nonexistent/x).
+            return Err(FarmError::NoTempDir {
+                path: temp.display().to_string(),
+            });
+        }
         let root = runs_dir().join(&name);
         std::fs::create_dir_all(&root).map_err(|source| FarmError::Files {
             action: "cannot create",

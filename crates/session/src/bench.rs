@@ -97,6 +97,8 @@ impl BenchConfig {
         scenarios: usize,
         candidates: usize,
     ) -> Result<(TaskSpec, Vec<f64>), SessionError> {
+        let what = format!("--scenarios {scenarios} × --candidates {candidates}");
+        crate::limits::check_table_fits(candidates, scenarios, &what)?;
         let (spec, theta) = crate::spec::build_spec(&crate::spec::ObjectiveChoice {
             env,
             env_config: None,

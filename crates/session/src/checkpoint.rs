@@ -40,6 +40,8 @@ pub struct Checkpoint {
     pub state: RunState,
     /// Candidates with a non-finite payoff so far.
     pub faulted: usize,
+    /// Why the run ended, once it has: resuming a finished run changes nothing.
+    pub finished: Option<String>,
 }
 
 /// Why a checkpoint cannot be used.
@@ -309,6 +311,7 @@ mod tests {
             optimizer: AnyOptimizer::Cmaes(CmaEs::new(vec![0.0, 0.0], CmaEsConfig::default())),
             state,
             faulted: 1,
+            finished: None,
         }
     }
 

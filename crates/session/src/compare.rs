@@ -100,6 +100,11 @@ pub fn compare(
             format!("{rollouts} is less than one evaluation ({m} scenarios)"),
         ));
     }
+    crate::limits::check_table_fits(
+        1,
+        heldout.count,
+        &format!("--heldout-scenarios {}", heldout.count),
+    )?;
     let mut evaluator = build_evaluator(spec, backend)?;
     let class = evaluator.task().policy().clone();
     let start = vec![0.0; class.param_count()];

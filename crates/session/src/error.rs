@@ -101,6 +101,18 @@ pub enum SessionError {
         /// The second.
         second: f64,
     },
+    /// A size that does not fit in memory.
+    #[error(
+        "{what} needs {needed} of memory, more than half of the {available} available: use fewer scenarios or candidates"
+    )]
+    TooLarge {
+        /// What was sized (`--scenarios 100000000 × 16 candidates`).
+        what: String,
+        /// The bytes it needs, in GiB.
+        needed: String,
+        /// The bytes available, in GiB.
+        available: String,
+    },
     /// SIGINT or SIGTERM stopped the run (after its last checkpoint).
     #[error("stopped by {} (the run directory holds the last checkpoint)", signal_name(*.0))]
     Interrupted(i32),

@@ -34,6 +34,8 @@ pub fn landscape(
     points: usize,
     span: f64,
 ) -> Result<Landscape, SessionError> {
+    let what = format!("--points {points} × {} scenarios", spec.scenarios.count);
+    crate::limits::check_table_fits(points, spec.scenarios.count, &what)?;
     let direction = match direction {
         Some(path) => {
             let env = pegasus_envs::build(&spec.env, spec.env_config.as_ref())?;

@@ -45,6 +45,7 @@ mod error;
 mod eval;
 mod human;
 mod landscape;
+mod limits;
 mod listing;
 mod lqg;
 mod objective;
@@ -63,6 +64,7 @@ pub use error::{SessionError, signal_name};
 pub use eval::{EpisodeReport, EvalReport, evaluate_policy};
 pub use human::{count, estimate, significant};
 pub use landscape::{Landscape, landscape};
+pub use limits::{available_memory, check_table_fits};
 pub use listing::{EnvironmentRow, environments};
 pub use lqg::{LqgReport, lqg_optimum};
 pub use objective::{

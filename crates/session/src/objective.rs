@@ -76,7 +76,7 @@ pub fn build_evaluator(
     spec: &TaskSpec,
     backend: &BackendSpec,
 ) -> Result<Box<dyn Evaluator>, SessionError> {
-    Ok(match backend.kind {
+    let evaluator: Box<dyn Evaluator> = match backend.kind {
         BackendKind::Inproc => {
             let task = pegasus_envs::build_task(spec)?;
             Box::new(InProcess::new(task, backend.workers, backend.noise_memory))
@@ -94,7 +94,8 @@ pub fn build_evaluator(
             };
             Box::new(Farm::start(spec, options)?)
         }
-    })
+    };
+    Ok(Box::new(crate::limits::Guarded(evaluator)))
 }
 
 /// The task of `spec`, in process.

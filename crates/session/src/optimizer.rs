@@ -148,6 +148,20 @@ impl Default for Hyperparameters {
     }
 }
 
+/// The most candidates one batch may hold.
+const MAX_BATCH: usize = 100_000;
+
+fn within(setting: &'static str, value: usize, min: usize, max: usize) -> Result<(), SessionError> {
+    if (min..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(SessionError::setting(
+            setting,
+            format!("must lie in {min}..={max}, not {value}"),
+        ))
+    }
+}
+
 /// The PEGASUS optimizer `which` with `settings`, from `start`, for policies of
 /// `class`, with its random stream seeded by `seed`. (REINFORCE is not one: see
 /// [`crate::reinforce`].)
@@ -160,6 +174,18 @@ pub fn build_optimizer(
     seed: u64,
 ) -> Result<AnyOptimizer, SessionError> {
     let step = positive("--step", settings.step)?;
+    // Counts that size a batch: bounded before anything is allocated.
+    if let Some(lambda) = settings.cmaes_population {
+        within("--cmaes-population", lambda, 2, MAX_BATCH)?;
+    }
+    within(
+        "--ars-directions",
+        settings.ars_directions,
+        1,
+        MAX_BATCH / 2,
+    )?;
+    within("--reinforce-batch", settings.reinforce_batch, 1, MAX_BATCH)?;
+    within("--nm-restarts", settings.nm_restarts, 0, 1_000_000)?;
     Ok(match which {
         OptimizerName::Fd => AnyOptimizer::Fd(FiniteDifference::new(
             start,

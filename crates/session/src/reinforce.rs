@@ -59,6 +59,11 @@ pub fn reinforce(
         batch: settings.reinforce_batch,
     };
     let batch = config.batch;
+    crate::limits::check_table_fits(
+        batch,
+        stochastic.param_count(),
+        &format!("--reinforce-batch {batch}"),
+    )?;
     let mut learner = Reinforce::new(theta0, config);
     // Fresh numbers: a key of their own, a new scenario index for every episode.
     let fresh = ScenarioSet::training(seed ^ 0x7265_696e_666f_7263, budget.max(1));

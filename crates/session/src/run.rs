@@ -43,6 +43,8 @@ pub struct RunDir {
     checkpoint: PathBuf,
     identity: String,
     progress: bool,
+    /// The class and environment of `best_policy.json`, and the bits last written.
+    best: Option<(PolicyClass, String, Vec<u64>)>,
 }
 
 /// Writes a line for the user on stderr. A closed or full stderr (`2>/dev/full`) must
@@ -82,6 +84,9 @@ impl RunDir {
     pub const HISTORY: &str = "history.jsonl";
     /// The checkpoint file name in a run directory.
     pub const CHECKPOINT: &str = "checkpoint.bin";
+    /// The best policy so far, rewritten whenever it improves: what survives a run
+    /// that cannot finish (a full disk, a kill).
+    pub const BEST_POLICY: &str = "best_policy.json";
 
     /// Opens the history of the run in `dir` for `identity`: a new one, or (resuming
     /// after `kept` batches) the old one cut back to those batches, so that history and
@@ -111,7 +116,14 @@ impl RunDir {
             checkpoint: dir.join(Self::CHECKPOINT),
             identity,
             progress,
+            best: None,
         })
+    }
+
+    /// Keeps `best_policy.json` up to date with the run's best point, a policy of
+    /// `class` for environment `env`.
+    pub fn track_best_policy(&mut self, class: PolicyClass, env: &str) {
+        self.best = Some((class, env.to_string(), Vec::new()));
     }
 
     /// Whether to print a line per batch on stderr.
@@ -140,11 +152,33 @@ impl RunDir {
         faulted: usize,
     ) -> Result<(), SessionError> {
         self.append(line)?;
+        if let Some((class, env, written)) = &mut self.best {
+            let bits: Vec<u64> = state.best.iter().map(|x| x.to_bits()).collect();
+            if !state.best.is_empty() && bits != *written {
+                let file = class.to_file(&state.best, env);
+                let text = serde_json::to_string_pretty(&file).expect("a policy serializes") + "\n";
+                let path = self.checkpoint.with_file_name(Self::BEST_POLICY);
+                write_atomically(&path, text.as_bytes())?;
+                *written = bits;
+            }
+        }
+        self.save(optimizer, state, faulted, None)
+    }
+
+    /// Writes the checkpoint; `finished` marks the end of the run.
+    fn save(
+        &self,
+        optimizer: &AnyOptimizer,
+        state: &RunState,
+        faulted: usize,
+        finished: Option<String>,
+    ) -> Result<(), SessionError> {
         let checkpoint = Checkpoint {
             identity: self.identity.clone(),
             optimizer: optimizer.clone(),
             state: state.clone(),
             faulted,
+            finished,
         };
         write_atomically(&self.checkpoint, &checkpoint.encode())
     }
@@ -189,6 +223,9 @@ pub fn optimize(
 ) -> Result<Trained, SessionError> {
     let started = Instant::now();
     let class = evaluator.task().policy().clone();
+    if let Some(dir) = run_dir.as_deref_mut() {
+        dir.track_best_policy(class.clone(), evaluator.task().simulator().id());
+    }
     let mut faulted = faulted;
     let mut first_fault: Option<Fault> = None;
     let stop = {
@@ -244,6 +281,13 @@ pub fn optimize(
             &mut observe,
         )?
     };
+    let stop = match stop {
+        Stop::Budget => "evaluation budget reached".to_string(),
+        Stop::Converged(reason) => reason,
+    };
+    if let Some(dir) = run_dir {
+        dir.save(&optimizer, &state, faulted, Some(stop.clone()))?;
+    }
     if state.iterations == 0 {
         return Err(SessionError::BudgetTooSmall { budget });
     }
@@ -263,14 +307,34 @@ pub fn optimize(
         evaluations: state.evaluations,
         rollouts: state.evaluations * training.count,
         iterations: state.iterations,
-        stop: match stop {
-            Stop::Budget => "evaluation budget reached".to_string(),
-            Stop::Converged(reason) => reason,
-        },
+        stop,
         seconds: started.elapsed().as_secs_f64(),
         faulted,
         best_value: Some(state.best_value),
     })
+}
+
+impl Trained {
+    /// The result of a run that had already finished when it was resumed.
+    pub fn finished(
+        class: PolicyClass,
+        state: RunState,
+        faulted: usize,
+        stop: String,
+        scenarios: usize,
+    ) -> Trained {
+        Trained {
+            rollouts: state.evaluations * scenarios,
+            evaluations: state.evaluations,
+            iterations: state.iterations,
+            best_value: Some(state.best_value),
+            theta: state.best,
+            class,
+            stop,
+            seconds: 0.0,
+            faulted,
+        }
+    }
 }
 
 /// V̂ with standard errors on the training and held-out scenarios.

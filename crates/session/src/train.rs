@@ -4,16 +4,17 @@
 use std::path::{Path, PathBuf};
 
 use pegasus_core::{ScenarioSet, TaskSpec};
-use pegasus_optim::RunState;
+use pegasus_optim::{Optimizer, RunState};
 use serde::Serialize;
 use serde_json::json;
 
 use crate::checkpoint::Checkpoint;
 use crate::error::SessionError;
+use crate::limits::check_table_fits;
 use crate::objective::{BackendSpec, build_evaluator};
 use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 use crate::reinforce::reinforce;
-use crate::run::{RunDir, optimize, report, write_atomically};
+use crate::run::{RunDir, Trained, optimize, report, write_atomically};
 
 /// Everything a training run is made of.
 #[derive(Clone, Debug)]
@@ -106,10 +107,11 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), SessionError> {
 }
 
 /// The files a run writes into its directory.
-pub const RUN_FILES: [&str; 5] = [
+pub const RUN_FILES: [&str; 6] = [
     "task.json",
     RunDir::HISTORY,
     RunDir::CHECKPOINT,
+    RunDir::BEST_POLICY,
     "policy.json",
     "summary.json",
 ];
@@ -150,6 +152,11 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
     let spec = &config.spec;
     let training = spec.scenarios;
     let heldout = ScenarioSet::heldout(training.seed, config.heldout);
+    check_table_fits(
+        1,
+        heldout.count,
+        &format!("--heldout-scenarios {}", heldout.count),
+    )?;
     let mut evaluator = build_evaluator(spec, &config.backend)?;
     let class = evaluator.task().policy().clone();
     if config.start.len() != class.param_count() {
@@ -182,14 +189,15 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
             Some(&mut dir),
         )?
     } else {
-        let (optimizer, state, faulted) = if config.resume {
+        let (optimizer, state, faulted, finished) = if config.resume {
             let checkpoint = Checkpoint::load(
                 &out.join(RunDir::CHECKPOINT),
                 &identity,
                 config.optimizer.name(),
                 class.param_count(),
             )?;
-            (checkpoint.optimizer, checkpoint.state, checkpoint.faulted)
+            let c = checkpoint;
+            (c.optimizer, c.state, c.faulted, c.finished)
         } else {
             let optimizer = build_optimizer(
                 config.optimizer,
@@ -199,20 +207,32 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                 config.budget,
                 training.seed,
             )?;
-            (optimizer, RunState::new(), 0)
+            let first_batch = optimizer.clone().ask().len();
+            check_table_fits(
+                first_batch,
+                training.count,
+                &format!("--scenarios {} × {first_batch} candidates", training.count),
+            )?;
+            (optimizer, RunState::new(), 0, None)
         };
         write_json(&out.join("task.json"), spec)?;
-        let resume_after = config.resume.then_some(state.iterations);
-        let mut dir = RunDir::open(out, identity, resume_after, config.progress)?;
-        optimize(
-            evaluator.as_mut(),
-            &training,
-            optimizer,
-            state,
-            faulted,
-            config.budget,
-            Some(&mut dir),
-        )?
+        match finished {
+            // Resuming a finished run is idempotent: nothing is evaluated or appended.
+            Some(stop) => Trained::finished(class.clone(), state, faulted, stop, training.count),
+            None => {
+                let resume_after = config.resume.then_some(state.iterations);
+                let mut dir = RunDir::open(out, identity, resume_after, config.progress)?;
+                optimize(
+                    evaluator.as_mut(),
+                    &training,
+                    optimizer,
+                    state,
+                    faulted,
+                    config.budget,
+                    Some(&mut dir),
+                )?
+            }
+        }
     };
 
     let report = report(evaluator.as_mut(), &training, &heldout, &trained.theta)?;

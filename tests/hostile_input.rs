@@ -1,0 +1,416 @@
+//! Hostile input (issue "Faults and hostile input"): sizes that would exhaust memory,
+//! misspelt keys, outputs that close or fill up, flags that overflow, a worker killed
+//! while it starts, a temporary directory that does not exist. Each gets one line and
+//! an exit status of 1 or 2, or is survived; none panics.
+
+use std::io::Read;
+use std::process::Stdio;
+
+use crate::common::{
+    Scratch, assert_no_farm_leftovers, assert_user_error, children_of, finish, number, pegasus,
+    run, run_json,
+};
+
+const CARTPOLE: &str = r#"{"kind": "linear", "input_dim": 4, "output_dim": 1, "weights": [[0.0, 0.5, 10.0, 1.0]], "bias": [0.0]}"#;
+
+#[test]
+fn sizes_that_do_not_fit_in_memory_are_refused_up_front() {
+    let dir = Scratch::new("sizes");
+    let policy = dir.write("p.json", CARTPOLE);
+    let out = dir.join("run");
+    let huge = "18446744073709551615";
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec![
+                "bench",
+                "--scenarios",
+                "64",
+                "--horizon",
+                "20",
+                "--repeats",
+                "1",
+                "--round-trips",
+                "10",
+                "--farm-workers",
+                "1",
+                "--candidates",
+                huge,
+            ],
+            "needs more than 2⁶⁴ bytes",
+        ),
+        (
+            vec!["bench", "--scenarios", huge],
+            "of memory, more than half of the",
+        ),
+        (
+            vec!["bench", "--scenarios", "4294967297"],
+            "of memory, more than half of the",
+        ),
+        (
+            vec![
+                "eval",
+                "--env",
+                "cartpole",
+                "--policy",
+                &policy,
+                "--scenarios",
+                huge,
+                "--seed",
+                "1",
+            ],
+            "of memory",
+        ),
+        (
+            vec![
+                "landscape",
+                "--env",
+                "lqg",
+                "--scenarios",
+                "5",
+                "--seed",
+                "1",
+                "--points",
+                huge,
+                "--svg",
+                &out,
+            ],
+            "--points",
+        ),
+        (
+            vec![
+                "train",
+                "--env",
+                "cartpole",
+                "--scenarios",
+                "4",
+                "--seed",
+                "1",
+                "--out",
+                &out,
+                "--heldout-scenarios",
+                huge,
+            ],
+            "--heldout-scenarios",
+        ),
+        (
+            vec![
+                "train",
+                "--env",
+                "cartpole",
+                "--scenarios",
+                huge,
+                "--seed",
+                "1",
+                "--out",
+                &out,
+            ],
+            "--scenarios",
+        ),
+        (
+            vec![
+                "train",
+                "--env",
+                "cartpole",
+                "--optimizer",
+                "cmaes",
+                "--cmaes-population",
+                "1000000000000",
+                "--scenarios",
+                "4",
+                "--seed",
+                "1",
+                "--out",
+                &out,
+            ],
+            "--cmaes-population must lie in 2..=100000",
+        ),
+    ];
+    for (args, needle) in cases {
+        let output = run(&args);
+        assert_eq!(
+            output.status.code(),
+            Some(1),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        assert_user_error(output, needle);
+    }
+    // The refused training wrote nothing that a later run would take for its own.
+    assert!(!std::path::Path::new(&out).join("policy.json").exists());
+}
+
+#[test]
+fn misspelt_keys_and_configs_that_are_not_objects_are_named() {
+    let dir = Scratch::new("keys");
+    let policy = dir.write(
+        "p.json",
+        r#"{"kind": "linear", "input_dim": 3, "output_dim": 1, "weights": [[-1.3, 0.4, -0.7]], "bais": [0.05]}"#,
+    );
+    let eval = |policy: &str, extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "--env",
+            "pendulum",
+            "--policy",
+            policy,
+            "--scenarios",
+            "4",
+            "--seed",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    assert_user_error(eval(&policy, &[]), "unknown field `bais`");
+    let good = dir.write(
+        "good.json",
+        r#"{"kind": "linear", "input_dim": 3, "output_dim": 1, "weights": [[-1.3, 0.4, -0.7]], "bias": [0.05]}"#,
+    );
+    let config = dir.write("c.json", "[1, 2]");
+    assert_user_error(
+        eval(&good, &["--env-config", &config]),
+        "it must be a JSON object of named fields, not [1,2]",
+    );
+}
+
+#[test]
+fn closed_and_full_outputs_end_quietly_or_with_one_line() {
+    let dir = Scratch::new("outputs");
+    let policy = dir.write("p.json", CARTPOLE);
+    // A reader that stops reading: exit 0, no panic.
+    for args in [
+        vec![
+            "eval",
+            "--env",
+            "cartpole",
+            "--policy",
+            policy.as_str(),
+            "--scenarios",
+            "3000",
+            "--seed",
+            "1",
+            "--payoffs",
+            "--json",
+        ],
+        vec!["envs"],
+    ] {
+        let mut child = pegasus()
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut head = [0u8; 10];
+        child.stdout.take().unwrap().read_exact(&mut head).unwrap();
+        let output = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(
+            output.status.code() == Some(0),
+            "{args:?}: {:?} {stderr}",
+            output.status
+        );
+    }
+    // A full disk for stdout: one line, exit 1.
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let output = pegasus().args(["envs"]).stdout(full).output().unwrap();
+    assert_eq!(output.status.code(), Some(1));
+    assert_user_error(output, "No space left on device");
+    // A full stderr does not stop a training run.
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = dir.join("run");
+    let output = pegasus()
+        .args([
+            "train",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "4",
+            "--seed",
+            "1",
+            "--budget",
+            "40",
+            "--heldout-scenarios",
+            "4",
+            "--out",
+            &out,
+            "--progress",
+        ])
+        .stderr(full)
+        .output()
+        .unwrap();
+    assert!(output.status.success());
+    assert!(std::path::Path::new(&out).join("policy.json").exists());
+}
+
+#[test]
+fn flags_that_would_overflow_are_refused() {
+    let dir = Scratch::new("overflow");
+    let policy = dir.write("p.json", CARTPOLE);
+    let eval = |extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "--env",
+            "cartpole",
+            "--policy",
+            &policy,
+            "--scenarios",
+            "4",
+            "--seed",
+            "1",
+            "--backend",
+            "farm",
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    assert_user_error(
+        eval(&["--stall-timeout", "1e20"]),
+        "--stall-timeout must be a positive number of seconds",
+    );
+    assert_user_error(
+        eval(&["--spin-us", "18446744073709551615"]),
+        "--spin-us must be at most",
+    );
+    assert_user_error(
+        eval(&["--noise-memory", "18446744073709551615"]),
+        "--noise-memory is too large",
+    );
+}
+
+#[test]
+fn a_worker_killed_while_it_starts_is_replaced() {
+    let dir = Scratch::new("startup-kill");
+    let policy = dir.write("p.json", CARTPOLE);
+    let args = |backend: &str| {
+        [
+            "eval",
+            "--env",
+            "cartpole",
+            "--policy",
+            &policy,
+            "--scenarios",
+            "200",
+            "--seed",
+            "2",
+            "--backend",
+            backend,
+            "--workers",
+            "2",
+            "--json",
+        ]
+        .map(String::from)
+    };
+    let reference = run_json(&args("inproc").each_ref().map(String::as_str));
+    let child = pegasus()
+        .args(args("farm"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let coordinator = child.id();
+    // Kill the first worker as soon as it exists, before it can be ready.
+    let mut killed = false;
+    for _ in 0..2000 {
+        if let Some(&worker) = children_of(coordinator).first() {
+            unsafe { libc::kill(worker as i32, libc::SIGKILL) };
+            killed = true;
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    }
+    assert!(killed, "no worker appeared");
+    let output = finish(child, 60);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let farm: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(
+        number(&farm, "objective").to_bits(),
+        number(&reference, "objective").to_bits()
+    );
+    assert_no_farm_leftovers(coordinator);
+}
+
+#[test]
+fn a_temporary_directory_that_does_not_exist_is_named_not_created() {
+    let dir = Scratch::new("tmpdir");
+    let policy = dir.write("p.json", CARTPOLE);
+    let missing = dir.join("nonexistent/x");
+    let output = pegasus()
+        .args([
+            "eval",
+            "--env",
+            "cartpole",
+            "--policy",
+            &policy,
+            "--scenarios",
+            "4",
+            "--seed",
+            "1",
+            "--backend",
+            "farm",
+        ])
+        .env("TMPDIR", &missing)
+        .output()
+        .unwrap();
+    assert_user_error(
+        output,
+        &format!("the temporary directory {missing} (TMPDIR) does not exist"),
+    );
+    assert!(!std::path::Path::new(&dir.join("nonexistent")).exists());
+}
+
+#[test]
+fn resuming_a_finished_run_changes_nothing() {
+    let dir = Scratch::new("finished");
+    let out = dir.join("run");
+    let args = [
+        "train",
+        "--env",
+        "pendulum",
+        "--optimizer",
+        "cmaes",
+        "--scenarios",
+        "6",
+        "--seed",
+        "1",
+        "--horizon",
+        "40",
+        "--budget",
+        "61",
+        "--heldout-scenarios",
+        "4",
+        "--out",
+        &out,
+        "--json",
+    ];
+    let first = run_json(&args);
+    let files = |name: &str| std::fs::read(format!("{out}/{name}")).unwrap();
+    let (history, checkpoint, policy) = (
+        files("history.jsonl"),
+        files("checkpoint.bin"),
+        files("policy.json"),
+    );
+    let mut resume = args.to_vec();
+    resume.push("--resume");
+    for _ in 0..2 {
+        let again = run_json(&resume);
+        assert_eq!(again["evaluations"], first["evaluations"]);
+        assert_eq!(
+            number(&again, "objective").to_bits(),
+            number(&first, "objective").to_bits()
+        );
+        assert_eq!(files("history.jsonl"), history);
+        assert_eq!(files("checkpoint.bin"), checkpoint);
+        assert_eq!(files("policy.json"), policy);
+    }
+}
