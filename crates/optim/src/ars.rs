@@ -17,6 +17,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::random::Random;
+use crate::validate::{Check, MAX_POPULATION, StateError};
 use crate::{InputStatistics, Optimizer};
 
 /// The layout of a linear policy's parameters: `outputs` rows of `inputs` weights,
@@ -165,6 +166,125 @@ impl Ars {
             Some(normalizer) => normalizer.to_raw(theta),
             None => theta.to_vec(),
         }
+    }
+}
+
+impl Ars {
+    /// Checks every field of a loaded state (see
+    /// [`AnyOptimizer::validate`](crate::AnyOptimizer::validate)'s rule): the centre
+    /// and the pending directions have n finite entries, a batch of 2N candidates is
+    /// bounded, 1 ≤ b ≤ N, and V2's normalizer has the shape of the configuration,
+    /// fits in the n parameters, and holds finite moments (a non-negative count and
+    /// second moments).
+    pub fn validate(&self) -> Result<(), StateError> {
+        let check = Check::new("ars");
+        let n = self.start.len();
+        check.finite("start", &self.start)?;
+
+        let config = &self.config;
+        check.positive("config.step_size", config.step_size)?;
+        check.positive("config.exploration", config.exploration)?;
+        if config.directions == 0 {
+            return check.out_of_range("config.directions", 0, "at least 1");
+        }
+        check.at_most(
+            "config.directions",
+            config.directions as u64,
+            (MAX_POPULATION / 2) as u64,
+            "number of directions (two candidates each)",
+        )?;
+        check.batch("config.directions", 2 * config.directions, n)?;
+        if config.top == 0 {
+            return check.out_of_range("config.top", 0, "at least 1");
+        }
+        check.not_above(
+            "config.top",
+            config.top,
+            "config.directions",
+            config.directions,
+        )?;
+
+        check.point("center", &self.center, n)?;
+        match (&config.normalize, &self.normalizer) {
+            (None, None) => {}
+            (Some(shape), Some(normalizer)) => {
+                if normalizer.shape != *shape {
+                    return check.inconsistent(
+                        "normalizer.shape",
+                        format!(
+                            "is {:?}, but `config.normalize` is {shape:?}",
+                            normalizer.shape
+                        ),
+                    );
+                }
+                normalizer.validate(check, n)?;
+            }
+            (Some(_), None) => {
+                return check.inconsistent(
+                    "normalizer",
+                    "is missing, but `config.normalize` asks for V2",
+                );
+            }
+            (None, Some(_)) => {
+                return check
+                    .inconsistent("normalizer", "is kept, but `config.normalize` is null (V1)");
+            }
+        }
+        self.random.validate(check, "random", config.seed)?;
+        if !self.pending.is_empty() {
+            check.length(
+                "pending",
+                self.pending.len(),
+                "directions",
+                config.directions,
+                "`config.directions`",
+            )?;
+            for (i, delta) in self.pending.iter().enumerate() {
+                check.point(&format!("pending[{i}]"), delta, n)?;
+            }
+        }
+        check.text("note", &self.note)
+    }
+}
+
+impl Normalizer {
+    /// The shape's weights and biases fit in the `n` parameters, and the moments are
+    /// finite, one per input.
+    fn validate(&self, check: Check, n: usize) -> Result<(), StateError> {
+        let LinearShape {
+            inputs,
+            outputs,
+            bias,
+        } = self.shape;
+        let used = inputs
+            .checked_mul(outputs)
+            .and_then(|w| w.checked_add(if bias { outputs } else { 0 }));
+        if used.is_none_or(|used| used > n) {
+            return check.inconsistent(
+                "normalizer.shape",
+                format!(
+                    "({outputs} outputs × {inputs} inputs{}) does not fit in the {n} \
+                     parameters of `start`",
+                    if bias { " + biases" } else { "" }
+                ),
+            );
+        }
+        if !(self.count.is_finite() && self.count >= 0.0) {
+            return check.out_of_range("normalizer.count", self.count, "a finite number ≥ 0");
+        }
+        let why = "`normalizer.shape.inputs`, one per input";
+        check.length("normalizer.mean", self.mean.len(), "inputs", inputs, why)?;
+        check.finite("normalizer.mean", &self.mean)?;
+        check.length("normalizer.m2", self.m2.len(), "inputs", inputs, why)?;
+        check.finite("normalizer.m2", &self.m2)?;
+        if let Some(i) = self.m2.iter().position(|m2| *m2 < 0.0) {
+            return check.out_of_range(
+                &format!("normalizer.m2[{i}]"),
+                self.m2[i],
+                "≥ 0 (a sum of squared deviations)",
+            );
+        }
+        Ok(())
     }
 }
 

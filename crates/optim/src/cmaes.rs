@@ -13,11 +13,12 @@
 //! ill-conditioned (10¹⁴), or when the best values of the last `10 + 30n/λ`
 //! generations lie within `tol_fun` of each other.
 
-use nalgebra::DMatrix;
+use nalgebra::{Cholesky, DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
 
 use crate::Optimizer;
 use crate::random::Random;
+use crate::validate::{Check, MAX_POPULATION, StateError, real};
 
 /// Hyperparameters of [`CmaEs`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -194,7 +195,15 @@ impl CmaEs {
         let mut c = to_matrix(n, &self.covariance);
         c = (&c + c.transpose()) * 0.5;
         self.covariance = to_rows(&c);
-        let eigen = c.symmetric_eigen();
+        // nalgebra's QR iteration never ends on ±∞ or NaN: such a covariance ends the
+        // search instead. The iteration is bounded too (it takes a few per eigenvalue),
+        // so that no covariance can hang a run.
+        if let Some(x) = self.covariance.iter().find(|x| !x.is_finite()) {
+            return Err(format!("converged: the covariance holds {x}"));
+        }
+        let Some(eigen) = SymmetricEigen::try_new(c, f64::EPSILON, 1000 * n.max(1)) else {
+            return Err("converged: the covariance's eigendecomposition does not converge".into());
+        };
         let smallest = eigen.eigenvalues.min();
         let largest = eigen.eigenvalues.max();
         if smallest.is_nan() || smallest <= 0.0 || largest / smallest > 1e14 {
@@ -234,8 +243,10 @@ impl CmaEs {
             *p = (1.0 - k.c_sigma) * *p + ps_scale * w;
         }
         let ps_norm = self.p_sigma.iter().map(|p| p * p).sum::<f64>().sqrt();
-        let generations = (self.generation + 1) as i32;
-        let h_sigma = ps_norm / (1.0 - (1.0 - k.c_sigma).powi(2 * generations)).sqrt()
+        // Saturated: beyond 2³⁰ generations (1 − c_σ)^(2g) is 0 anyway.
+        let generations = i32::try_from(self.generation + 1).unwrap_or(i32::MAX);
+        let h_sigma = ps_norm
+            / (1.0 - (1.0 - k.c_sigma).powi(generations.saturating_mul(2))).sqrt()
             < (1.4 + 2.0 / (n as f64 + 1.0)) * k.chi_n;
         let h = if h_sigma { 1.0 } else { 0.0 };
         let pc_scale = (k.c_c * (2.0 - k.c_c) * k.mu_eff).sqrt();
@@ -308,6 +319,218 @@ impl CmaEs {
     }
 }
 
+/// Relative agreement asked of a stored constant with its recomputation: the formulas
+/// go through `ln` and `sqrt`, whose last bits may differ between platforms.
+const CONSTANT_TOLERANCE: f64 = 1e-12;
+
+impl CmaEs {
+    /// Checks every field of a loaded state (see
+    /// [`AnyOptimizer::validate`](crate::AnyOptimizer::validate)'s rule): the
+    /// constants are those n and `config.population` give, λ is bounded, the mean,
+    /// paths and samples have n finite entries, σ is positive, the covariance is
+    /// symmetric positive definite (its Cholesky factorization succeeds), and the
+    /// basis is orthonormal with positive scales, the eigendecomposition of the
+    /// covariance unless the search has converged (it may stop between the two).
+    pub fn validate(&self) -> Result<(), StateError> {
+        let check = Check::new("cmaes");
+        let n = self.start.len();
+        check.finite("start", &self.start)?;
+
+        let config = &self.config;
+        check.positive("config.sigma", config.sigma)?;
+        if let Some(p) = config.population {
+            check.at_most(
+                "config.population",
+                p as u64,
+                MAX_POPULATION as u64,
+                "population",
+            )?;
+        }
+        check.non_negative("config.tol_x", config.tol_x)?;
+        check.non_negative("config.tol_fun", config.tol_fun)?;
+
+        self.validate_constants(check, n)?;
+        let k = &self.constants;
+
+        check.point("mean", &self.mean, n)?;
+        check.positive("sigma", self.sigma)?;
+        check.point("p_sigma", &self.p_sigma, n)?;
+        check.point("p_c", &self.p_c, n)?;
+        self.validate_matrices(check, n)?;
+        check.count("generation", self.generation)?;
+        self.random.validate(check, "random", config.seed)?;
+
+        if !self.pending.is_empty() {
+            check.length(
+                "pending",
+                self.pending.len(),
+                "samples",
+                k.lambda,
+                "`constants.lambda`, one per candidate",
+            )?;
+            for (i, z) in self.pending.iter().enumerate() {
+                check.point(&format!("pending[{i}]"), z, n)?;
+            }
+        }
+        let window = 10 + (30.0 * n as f64 / k.lambda as f64).ceil() as usize;
+        check.at_most(
+            "recent_best",
+            self.recent_best.len() as u64,
+            window as u64,
+            "window of best values (10 + 30n/λ)",
+        )?;
+        check.values("recent_best", &self.recent_best)?;
+        check.text("note", &self.note)?;
+        if let Some(reason) = &self.converged {
+            check.text("converged", reason)?;
+        }
+        Ok(())
+    }
+
+    /// λ bounded first (the recomputation allocates μ weights), then μ ≤ λ, then each
+    /// constant against what n and the population give.
+    fn validate_constants(&self, check: Check, n: usize) -> Result<(), StateError> {
+        let k = &self.constants;
+        if k.lambda < 2 {
+            return check.out_of_range(
+                "constants.lambda",
+                k.lambda,
+                "at least 2 (μ ≥ 1 parents from λ ≥ 2 samples)",
+            );
+        }
+        check.batch("constants.lambda", k.lambda, n)?;
+        if k.mu == 0 {
+            return check.out_of_range("constants.mu", 0, "at least 1");
+        }
+        check.not_above("constants.mu", k.mu, "constants.lambda", k.lambda)?;
+        let expected = CmaConstants::new(n.max(1), self.config.population);
+        let because = || {
+            format!(
+                "n = {n} and `config.population` {:?} give",
+                self.config.population
+            )
+        };
+        for (field, found, wanted) in [
+            ("constants.lambda", k.lambda, expected.lambda),
+            ("constants.mu", k.mu, expected.mu),
+        ] {
+            if found != wanted {
+                return check
+                    .inconsistent(field, format!("is {found}, but {} {wanted}", because()));
+            }
+        }
+        check.length(
+            "constants.weights",
+            k.weights.len(),
+            "weights",
+            k.mu,
+            "`constants.mu`, one per parent",
+        )?;
+        check.all_positive("constants.weights", &k.weights)?;
+        let close = |a: f64, b: f64| (a - b).abs() <= CONSTANT_TOLERANCE * b.abs().max(1e-300);
+        for (i, (&found, &wanted)) in k.weights.iter().zip(&expected.weights).enumerate() {
+            if !close(found, wanted) {
+                return check.inconsistent(
+                    &format!("constants.weights[{i}]"),
+                    format!("is {}, but {} {}", real(found), because(), real(wanted)),
+                );
+            }
+        }
+        for (field, found, wanted) in [
+            ("constants.mu_eff", k.mu_eff, expected.mu_eff),
+            ("constants.c_sigma", k.c_sigma, expected.c_sigma),
+            ("constants.d_sigma", k.d_sigma, expected.d_sigma),
+            ("constants.c_c", k.c_c, expected.c_c),
+            ("constants.c_1", k.c_1, expected.c_1),
+            ("constants.c_mu", k.c_mu, expected.c_mu),
+            ("constants.chi_n", k.chi_n, expected.chi_n),
+        ] {
+            if !close(found, wanted) {
+                return check.inconsistent(
+                    field,
+                    format!("is {}, but {} {}", real(found), because(), real(wanted)),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// C symmetric with a positive diagonal and a Cholesky factor; B orthonormal, D
+    /// positive, and B D² B' = C while the search runs. O(n³), like one generation.
+    fn validate_matrices(&self, check: Check, n: usize) -> Result<(), StateError> {
+        check.square("covariance", &self.covariance, n)?;
+        for i in 0..n {
+            let c = self.covariance[i * n + i];
+            if c <= 0.0 {
+                return check.inconsistent(
+                    "covariance",
+                    format!("must have a positive diagonal, not {c} at ({i}, {i})"),
+                );
+            }
+        }
+        check.symmetric("covariance", &self.covariance, n)?;
+        if n == 0 {
+            return check.square("basis", &self.basis, n);
+        }
+        let c = to_matrix(n, &self.covariance);
+        // Cholesky reads the lower triangle; the upper one agrees up to rounding.
+        if Cholesky::new(c.clone()).is_none() {
+            return check.inconsistent(
+                "covariance",
+                "is not positive definite (its Cholesky factorization fails)",
+            );
+        }
+
+        check.square("basis", &self.basis, n)?;
+        check.length(
+            "scales",
+            self.scales.len(),
+            "scales",
+            n,
+            "the length of `start`",
+        )?;
+        check.all_positive("scales", &self.scales)?;
+        // D² enters B D² B'; a scale past √(f64::MAX) would make it ∞.
+        if let Some(i) = self.scales.iter().position(|d| !(d * d).is_finite()) {
+            return check.out_of_range(
+                &format!("scales[{i}]"),
+                real(self.scales[i]),
+                "at most 1e154 (its square must be finite)",
+            );
+        }
+        let b = to_matrix(n, &self.basis);
+        let gram = b.transpose() * &b;
+        let off = (&gram - DMatrix::<f64>::identity(n, n)).amax();
+        if off.is_nan() || off > 1e-8 {
+            return check.inconsistent(
+                "basis",
+                format!("is not orthonormal: B'B differs from I by {}", real(off)),
+            );
+        }
+        if self.converged.is_none() {
+            let d2 = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+                n,
+                self.scales.iter().map(|d| d * d),
+            ));
+            let rebuilt = &b * d2 * b.transpose();
+            let largest = c.amax();
+            let off = (&rebuilt - &c).amax();
+            if off.is_nan() || off > 1e-8 * largest {
+                return check.inconsistent(
+                    "scales",
+                    format!(
+                        "and `basis` are not the eigendecomposition of `covariance`: \
+                         B D² B' differs from C by {} (largest entry {})",
+                        real(off),
+                        real(largest)
+                    ),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Optimizer for CmaEs {
     fn name(&self) -> &'static str {
         "cmaes"
@@ -368,6 +591,38 @@ mod tests {
         assert!(close(k.c_sigma, 0.2844, 5e-5), "{}", k.c_sigma);
         assert!(close(k.c_mu, 0.02015, 5e-6), "{}", k.c_mu);
         assert!(close(k.weights.iter().sum::<f64>(), 1.0, 1e-15));
+    }
+
+    /// JSON cannot hold these (bincode can): NaN and ∞ in plain numbers.
+    #[test]
+    fn non_finite_numbers_are_refused() {
+        let fresh = CmaEs::new(vec![1.0, 2.0], CmaEsConfig::default());
+        let refused = |edit: &dyn Fn(&mut CmaEs), field: &str| {
+            let mut cma = fresh.clone();
+            edit(&mut cma);
+            let error = cma.validate().expect_err(field).to_string();
+            assert!(error.contains(&format!("`{field}")), "{error}");
+        };
+        refused(&|c| c.mean[1] = f64::NAN, "mean[1]");
+        refused(&|c| c.start[0] = f64::INFINITY, "start[0]");
+        refused(&|c| c.covariance[1] = f64::NAN, "covariance[1]");
+        refused(&|c| c.p_sigma[0] = f64::NEG_INFINITY, "p_sigma[0]");
+        refused(&|c| c.sigma = f64::NAN, "sigma");
+        refused(
+            &|c| c.random.normal_spare_for_tests(f64::NAN),
+            "random.spare",
+        );
+        assert_eq!(fresh.validate(), Ok(()));
+    }
+
+    /// A covariance gone to ∞ ends the search instead of hanging the eigensolver.
+    #[test]
+    fn a_non_finite_covariance_converges() {
+        let mut cma = CmaEs::new(vec![1.0, 2.0], CmaEsConfig::default());
+        cma.covariance[0] = f64::INFINITY;
+        assert!(cma.decompose().is_err());
+        cma.covariance[0] = f64::NAN;
+        assert!(cma.decompose().is_err());
     }
 
     #[test]

@@ -27,6 +27,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::Optimizer;
+use crate::validate::{Check, MAX_TRIALS, StateError, real};
 
 /// Central or forward differences.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -388,6 +389,130 @@ impl FiniteDifference {
                 self.scale, self.rel_step
             );
         }
+    }
+}
+
+impl FiniteDifference {
+    /// Checks every field of a loaded state (see
+    /// [`AnyOptimizer::validate`](crate::AnyOptimizer::validate)'s rule): every point,
+    /// gradient and direction has n finite entries, the inverse Hessian is n × n,
+    /// finite and symmetric, the steps are positive, and the phase agrees with what
+    /// it needs (a line search has its gradient and V̂(θ); a quasi-Newton one its
+    /// inverse Hessian).
+    pub fn validate(&self) -> Result<(), StateError> {
+        let check = Check::new("fd");
+        let n = self.start.len();
+        check.finite("start", &self.start)?;
+
+        let config = &self.config;
+        check.positive("config.rel_step", config.rel_step)?;
+        check.positive("config.initial_step", config.initial_step)?;
+        if config.trials == 0 {
+            return check.out_of_range("config.trials", 0, "at least 1");
+        }
+        check.at_most(
+            "config.trials",
+            config.trials as u64,
+            MAX_TRIALS as u64,
+            "number of trial steps",
+        )?;
+        check.batch("config.trials", config.trials, n)?;
+        if !(config.armijo.is_finite() && (0.0..1.0).contains(&config.armijo)) {
+            return check.out_of_range("config.armijo", config.armijo, "in [0, 1)");
+        }
+        check.non_negative("config.min_step", config.min_step)?;
+
+        check.point("x", &self.x, n)?;
+        if let Some(fx) = self.fx {
+            check.value("fx", fx)?;
+        }
+        if let Some(g) = &self.gradient {
+            check.point("gradient", g, n)?;
+        }
+        if let Some((x, g)) = &self.previous {
+            check.point("previous[0]", x, n)?;
+            check.point("previous[1]", g, n)?;
+        }
+        if let Some(h) = &self.inverse_hessian {
+            if !config.quasi_newton {
+                return check.inconsistent(
+                    "inverse_hessian",
+                    "is kept, but `config.quasi_newton` is false",
+                );
+            }
+            check.square("inverse_hessian", h, n)?;
+            check.symmetric("inverse_hessian", h, n)?;
+        }
+        if let Some((point, value)) = &self.best_probe {
+            check.point("best_probe[0]", point, n)?;
+            check.finite_value("best_probe[1]", *value)?;
+        }
+        check.positive("rel_step", self.rel_step)?;
+        // h starts at `config.rel_step` and only shrinks, fourfold, to the floor.
+        let (lowest_h, largest_h) = (
+            config.rel_step.min(MIN_REL_STEP),
+            config.rel_step.max(MIN_REL_STEP),
+        );
+        if !(lowest_h..=largest_h).contains(&self.rel_step) {
+            return check.out_of_range(
+                "rel_step",
+                self.rel_step,
+                format!(
+                    "between `config.rel_step` and the floor {MIN_REL_STEP:e} ({} … {})",
+                    real(lowest_h),
+                    real(largest_h)
+                ),
+            );
+        }
+        check.positive("step_length", self.step_length)?;
+        check.positive("scale", self.scale)?;
+        if self.scale > 1.0 {
+            return check.out_of_range("scale", self.scale, "at most 1 (it only shrinks)");
+        }
+
+        match &self.phase {
+            Phase::Gradient => {
+                if self.gradient.is_some() {
+                    return check.inconsistent(
+                        "phase",
+                        "is the gradient phase, which measures the gradient afresh, but \
+                         `gradient` is kept",
+                    );
+                }
+            }
+            Phase::LineSearch {
+                direction,
+                slope,
+                quasi_newton,
+            } => {
+                check.point("phase.direction", direction, n)?;
+                check.finite_value("phase.slope", *slope)?;
+                if self.gradient.is_none() {
+                    return check.inconsistent("gradient", "is missing in the line-search phase");
+                }
+                if self.fx.is_none() {
+                    return check.inconsistent("fx", "is missing in the line-search phase");
+                }
+                if *quasi_newton && self.inverse_hessian.is_none() {
+                    return check.inconsistent(
+                        "phase.quasi_newton",
+                        "is true, but there is no `inverse_hessian`",
+                    );
+                }
+            }
+        }
+        let largest_batch = (2 * n + 1).max(config.trials);
+        check.at_most(
+            "pending",
+            self.pending as u64,
+            largest_batch as u64,
+            "batch (2n + 1 difference points, or the trials)",
+        )?;
+        check.text("note", &self.note)?;
+        if let Some(reason) = &self.converged {
+            check.text("converged", reason)?;
+        }
+        Ok(())
     }
 }
 

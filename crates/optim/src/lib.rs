@@ -10,6 +10,8 @@
 //!   candidate ever evaluated in a resumable [`RunState`].
 //! - [`FiniteDifference`] (`fd`), [`NelderMead`], [`CmaEs`], [`Ars`] (V1 and V2),
 //!   [`Spsa`], [`RandomSearch`]; and [`Reinforce`], the stochastic baseline's update.
+//! - [`AnyOptimizer::validate`] and [`RunState::validate`]: a loaded state is checked
+//!   field by field before it runs, with a [`StateError`] naming the field.
 //!
 //! ```
 //! use pegasus_optim::{FiniteDifference, FiniteDifferenceConfig, RunState, run};
@@ -36,6 +38,7 @@ mod real;
 mod reinforce;
 mod run;
 mod spsa;
+mod validate;
 
 use serde::{Deserialize, Serialize};
 
@@ -48,6 +51,9 @@ pub use random_search::{RandomSearch, RandomSearchConfig};
 pub use reinforce::{Reinforce, ReinforceConfig, ReinforceUpdate};
 pub use run::{BatchObjective, InputSource, Progress, RunState, Stop, run};
 pub use spsa::{Spsa, SpsaConfig};
+pub use validate::{
+    MAX_BATCH_NUMBERS, MAX_EVALUATIONS, MAX_POPULATION, MAX_TEXT, MAX_TRIALS, StateError,
+};
 
 /// An ask/tell optimizer that maximizes.
 pub trait Optimizer {
@@ -110,6 +116,27 @@ pub enum AnyOptimizer {
 }
 
 impl AnyOptimizer {
+    /// Checks every field of a loaded state, so that a hand-crafted checkpoint (whose
+    /// checksum proves nothing) is refused with the field named rather than run. After
+    /// `Ok`, no method panics, and none allocates more than O(population × n + n²)
+    /// numbers for n parameters: lengths agree with [`Optimizer::start`]'s, numbers
+    /// that enter arithmetic are finite, counts are reachable ones (a pending batch of
+    /// the size asked for, restarts within their budget), and the sizes a state
+    /// chooses are bounded by [`MAX_POPULATION`] candidates and [`MAX_BATCH_NUMBERS`]
+    /// numbers per batch, [`MAX_EVALUATIONS`] for counters, [`MAX_TRIALS`] trial steps
+    /// and [`MAX_TEXT`] bytes of notes. Check the run's [`RunState`] with
+    /// [`RunState::validate`].
+    pub fn validate(&self) -> Result<(), StateError> {
+        match self {
+            AnyOptimizer::Fd(o) => o.validate(),
+            AnyOptimizer::NelderMead(o) => o.validate(),
+            AnyOptimizer::Cmaes(o) => o.validate(),
+            AnyOptimizer::Ars(o) => o.validate(),
+            AnyOptimizer::Spsa(o) => o.validate(),
+            AnyOptimizer::RandomSearch(o) => o.validate(),
+        }
+    }
+
     fn inner(&self) -> &dyn Optimizer {
         match self {
             AnyOptimizer::Fd(o) => o,

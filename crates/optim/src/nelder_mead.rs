@@ -20,6 +20,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::Optimizer;
+use crate::validate::{Check, StateError};
 
 /// Hyperparameters of [`NelderMead`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -254,6 +255,133 @@ impl NelderMead {
                 self.phase = Phase::Shrink { points };
             }
         }
+    }
+}
+
+impl NelderMead {
+    /// Checks every field of a loaded state (see
+    /// [`AnyOptimizer::validate`](crate::AnyOptimizer::validate)'s rule): the
+    /// coefficients are those n and `config.adaptive` give, the simplex has n + 1
+    /// finite vertices, the values are as many as the phase has measured (sorted best
+    /// first once complete), a trial batch holds the four trial points and a shrink
+    /// the n moved vertices, and the restarts stay within their budget.
+    pub fn validate(&self) -> Result<(), StateError> {
+        let check = Check::new("nelder-mead");
+        let n = self.start.len();
+        check.finite("start", &self.start)?;
+
+        let config = &self.config;
+        check.positive("config.initial_step", config.initial_step)?;
+        check.non_negative("config.x_tolerance", config.x_tolerance)?;
+        check.non_negative("config.f_tolerance", config.f_tolerance)?;
+        // Plain arithmetic, so the same bits on every platform.
+        let expected = Coefficients::new(n.max(1), config.adaptive);
+        if self.coefficients != expected {
+            return check.inconsistent(
+                "coefficients",
+                format!(
+                    "are {:?}, but n = {n} and `config.adaptive` {} give {expected:?}",
+                    self.coefficients, config.adaptive
+                ),
+            );
+        }
+
+        check.length(
+            "simplex",
+            self.simplex.len(),
+            "vertices",
+            n + 1,
+            "n + 1 for the n parameters of `start`",
+        )?;
+        for (i, vertex) in self.simplex.iter().enumerate() {
+            check.point(&format!("simplex[{i}]"), vertex, n)?;
+        }
+        check.values("values", &self.values)?;
+        let complete = |why: &str| {
+            check.length("values", self.values.len(), "values", n + 1, why)?;
+            let sorted = self
+                .values
+                .windows(2)
+                .all(|w| w[0].total_cmp(&w[1]).is_ge());
+            if sorted {
+                Ok(())
+            } else {
+                check.inconsistent("values", "are not sorted best first")
+            }
+        };
+        match &self.phase {
+            Phase::Simplex { keep_best: false } => {
+                if !self.values.is_empty() {
+                    complete("none before a new simplex, or one per vertex")?;
+                }
+            }
+            Phase::Simplex { keep_best: true } => check.length(
+                "values",
+                self.values.len(),
+                "values",
+                1,
+                "only the kept best vertex's, after a restart",
+            )?,
+            Phase::Trials { points } => {
+                complete("one per vertex during the trials")?;
+                check.length(
+                    "phase.points",
+                    points.len(),
+                    "points",
+                    4,
+                    "reflection, expansion and both contractions",
+                )?;
+                for (i, point) in points.iter().enumerate() {
+                    check.point(&format!("phase.points[{i}]"), point, n)?;
+                }
+            }
+            Phase::Shrink { points } => {
+                complete("one per vertex during a shrink")?;
+                check.length(
+                    "phase.points",
+                    points.len(),
+                    "points",
+                    n,
+                    "every vertex but the best",
+                )?;
+                for (i, point) in points.iter().enumerate() {
+                    check.point(&format!("phase.points[{i}]"), point, n)?;
+                }
+            }
+        }
+        check.at_most(
+            "pending",
+            self.pending as u64,
+            (n + 1).max(4) as u64,
+            "batch (n + 1 vertices or 4 trials)",
+        )?;
+        check.not_above(
+            "restarts_done",
+            self.restarts_done,
+            "config.restarts",
+            config.restarts,
+        )?;
+        match self.best_before_restart {
+            Some(best) => {
+                check.value("best_before_restart", best)?;
+                if self.restarts_done == 0 {
+                    return check
+                        .inconsistent("best_before_restart", "is set, but `restarts_done` is 0");
+                }
+            }
+            None if self.restarts_done > 0 => {
+                return check.inconsistent(
+                    "best_before_restart",
+                    format!("is missing after {} restarts", self.restarts_done),
+                );
+            }
+            None => {}
+        }
+        check.text("note", &self.note)?;
+        if let Some(reason) = &self.converged {
+            check.text("converged", reason)?;
+        }
+        Ok(())
     }
 }
 

@@ -5,6 +5,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use crate::validate::{Check, Checked};
+
 /// ChaCha8 keyed by a seed; uniforms from 53 bits, normals by Box–Muller (both of
 /// each pair used). Serialized as its seed, its position in the stream and the spare
 /// normal, which rebuild it exactly.
@@ -15,6 +17,13 @@ pub struct Random {
     rng: ChaCha8Rng,
     spare: Option<f64>,
 }
+
+/// Words in one ChaCha stream: 2⁶⁴ blocks of 16.
+const STREAM_WORDS: u128 = 1 << 68;
+
+/// The largest normal [`Random::normal`] draws: 1 − u ≥ 2⁻⁵³, so the Box–Muller
+/// radius is at most √(2 · 53 ln 2) ≈ 8.572.
+const LARGEST_NORMAL: f64 = 8.58;
 
 /// [`Random`] as stored: the word position is a decimal string (JSON has no u128).
 #[derive(Serialize, Deserialize)]
@@ -42,6 +51,13 @@ impl TryFrom<SavedRandom> for Random {
             .word_position
             .parse()
             .map_err(|_| format!("`{}` is not a stream position", saved.word_position))?;
+        // ChaCha's block counter has 64 bits: a later position would silently wrap
+        // to the stream's start.
+        if position >= STREAM_WORDS {
+            return Err(format!(
+                "random: `word_position` {position} lies beyond the stream's {STREAM_WORDS} words"
+            ));
+        }
         let mut random = Random::new(saved.seed);
         random.rng.set_word_pos(position);
         random.spare = saved.spare;
@@ -60,6 +76,39 @@ impl Random {
             rng: ChaCha8Rng::from_seed(key),
             spare: None,
         }
+    }
+
+    /// The seed the stream was keyed with.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Checks the stream of `owner`'s field `field`, seeded by `config.seed` = `seed`:
+    /// the same seed (a stream is only ever keyed by the configuration's), and a
+    /// spare normal that Box–Muller can draw (bincode could carry any bits).
+    pub(crate) fn validate(&self, check: Check, field: &str, seed: u64) -> Checked {
+        if self.seed != seed {
+            return check.inconsistent(
+                &format!("{field}.seed"),
+                format!("{} differs from `config.seed` {seed}", self.seed),
+            );
+        }
+        if let Some(z) = self.spare
+            && (z.is_nan() || z.abs() > LARGEST_NORMAL)
+        {
+            return check.out_of_range(
+                &format!("{field}.spare"),
+                z,
+                format!("a normal draw, at most {LARGEST_NORMAL} in size"),
+            );
+        }
+        Ok(())
+    }
+
+    /// Sets the spare normal, as a corrupted state could.
+    #[cfg(test)]
+    pub(crate) fn normal_spare_for_tests(&mut self, z: f64) {
+        self.spare = Some(z);
     }
 
     /// A uniform on `[0, 1)`.
@@ -108,6 +157,16 @@ mod tests {
             assert_eq!(a.normal().to_bits(), b.normal().to_bits());
         }
         assert_ne!(Random::new(3).uniform(), Random::new(4).uniform());
+    }
+
+    #[test]
+    fn positions_past_the_stream_are_refused() {
+        let mut saved = serde_json::to_value(Random::new(3)).unwrap();
+        saved["word_position"] = serde_json::json!((STREAM_WORDS + 5).to_string());
+        let error = serde_json::from_value::<Random>(saved)
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("`word_position`"), "{error}");
     }
 
     #[test]

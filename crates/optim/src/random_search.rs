@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Optimizer;
 use crate::random::Random;
+use crate::validate::{Check, MAX_POPULATION, StateError};
 
 /// Hyperparameters of [`RandomSearch`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -58,6 +59,55 @@ impl RandomSearch {
             note: String::new(),
             config,
         }
+    }
+}
+
+impl RandomSearch {
+    /// Checks every field of a loaded state (see
+    /// [`AnyOptimizer::validate`](crate::AnyOptimizer::validate)'s rule): the best
+    /// point and the pending batch have n finite entries, the batch is bounded and
+    /// not empty, σ is positive, and the pending batch has the size last asked for
+    /// (`batch`, plus the start in the first).
+    pub fn validate(&self) -> Result<(), StateError> {
+        let check = Check::new("random-search");
+        let n = self.start.len();
+        check.finite("start", &self.start)?;
+
+        let config = &self.config;
+        check.positive("config.sigma", config.sigma)?;
+        if config.batch == 0 {
+            return check.out_of_range("config.batch", 0, "at least 1");
+        }
+        check.at_most(
+            "config.batch",
+            config.batch as u64,
+            (MAX_POPULATION - 1) as u64,
+            "batch (with the start, in the first)",
+        )?;
+        check.batch("config.batch", config.batch + 1, n)?;
+
+        check.point("best", &self.best, n)?;
+        if let Some(value) = self.best_value {
+            check.value("best_value", value)?;
+        }
+        check.positive("sigma", self.sigma)?;
+        self.random.validate(check, "random", config.seed)?;
+        if !self.pending.is_empty() {
+            let sizes = [config.batch, config.batch + 1];
+            if !sizes.contains(&self.pending.len()) {
+                check.length(
+                    "pending",
+                    self.pending.len(),
+                    "candidates",
+                    config.batch,
+                    "`config.batch`, or one more with the start in the first batch",
+                )?;
+            }
+            for (i, point) in self.pending.iter().enumerate() {
+                check.point(&format!("pending[{i}]"), point, n)?;
+            }
+        }
+        check.text("note", &self.note)
     }
 }
 

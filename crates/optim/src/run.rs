@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::validate::{Check, StateError};
 use crate::{InputStatistics, Optimizer};
 
 /// What the loop reports after every batch.
@@ -59,6 +60,46 @@ impl RunState {
             best_value: f64::NEG_INFINITY,
             ..RunState::default()
         }
+    }
+
+    /// Checks a loaded run state for an optimizer of `dim` parameters: the best point
+    /// is empty (before the first batch) or has `dim` finite parameters, its value is
+    /// not NaN, no batch was empty (batches ≤ evaluations, and none without the
+    /// other), nothing is recorded before the first batch, and the counters stay below
+    /// [`MAX_EVALUATIONS`](crate::MAX_EVALUATIONS), so adding a batch never wraps.
+    pub fn validate(&self, dim: usize) -> Result<(), StateError> {
+        let check = Check::new("run state");
+        if !self.best.is_empty() {
+            check.length(
+                "best",
+                self.best.len(),
+                "parameters",
+                dim,
+                "the length of the optimizer's `start`",
+            )?;
+        }
+        check.finite("best", &self.best)?;
+        check.value("best_value", self.best_value)?;
+        check.count("evaluations", self.evaluations)?;
+        check.not_above(
+            "iterations",
+            self.iterations,
+            "evaluations",
+            self.evaluations,
+        )?;
+        if self.iterations == 0 && self.evaluations > 0 {
+            return check.inconsistent(
+                "iterations",
+                format!("is 0, but {} evaluations were spent", self.evaluations),
+            );
+        }
+        if self.evaluations == 0 && !self.best.is_empty() {
+            return check.inconsistent(
+                "best",
+                "is recorded before any evaluation (`evaluations` is 0)",
+            );
+        }
+        Ok(())
     }
 }
 

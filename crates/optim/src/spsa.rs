@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Optimizer;
 use crate::random::Random;
+use crate::validate::{Check, StateError};
 
 /// Hyperparameters of [`Spsa`], named as Spall's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -73,6 +74,46 @@ impl Spsa {
 
     fn c_k(&self) -> f64 {
         self.config.perturbation / ((self.k + 1) as f64).powf(self.config.gamma)
+    }
+}
+
+impl Spsa {
+    /// Checks every field of a loaded state (see
+    /// [`AnyOptimizer::validate`](crate::AnyOptimizer::validate)'s rule): θ has n
+    /// finite entries, Δ is empty or n signs ±1 (ĝ divides by them), the gain is
+    /// positive, the gains' constants are finite and non-negative, and the step count
+    /// is bounded.
+    pub fn validate(&self) -> Result<(), StateError> {
+        let check = Check::new("spsa");
+        let n = self.start.len();
+        check.finite("start", &self.start)?;
+
+        let config = &self.config;
+        check.positive("config.perturbation", config.perturbation)?;
+        check.positive("config.initial_step", config.initial_step)?;
+        check.non_negative("config.stability", config.stability)?;
+        check.non_negative("config.alpha", config.alpha)?;
+        check.non_negative("config.gamma", config.gamma)?;
+
+        check.point("theta", &self.theta, n)?;
+        check.count("k", self.k)?;
+        if let Some(gain) = self.gain {
+            check.positive("gain", gain)?;
+        }
+        self.random.validate(check, "random", config.seed)?;
+        if !self.delta.is_empty() {
+            check.length(
+                "delta",
+                self.delta.len(),
+                "signs",
+                n,
+                "the length of `start`",
+            )?;
+            if let Some(i) = self.delta.iter().position(|d| d.abs() != 1.0) {
+                return check.out_of_range(&format!("delta[{i}]"), self.delta[i], "1 or -1");
+            }
+        }
+        check.text("note", &self.note)
     }
 }
 
