@@ -414,3 +414,108 @@ fn resuming_a_finished_run_changes_nothing() {
         assert_eq!(files("policy.json"), policy);
     }
 }
+
+/// A small tmpfs mounted for one test, unmounted when dropped.
+struct Tmpfs(String);
+
+impl Tmpfs {
+    fn mount(path: &str, size: &str) -> Tmpfs {
+        std::fs::create_dir_all(path).unwrap();
+        let status = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs", path])
+            .status()
+            .expect("run mount");
+        assert!(
+            status.success(),
+            "this test mounts a tmpfs, which needs root"
+        );
+        Tmpfs(path.to_string())
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_stops_the_run_at_once_naming_the_file_and_resume_finishes_it() {
+    let dir = Scratch::new("full-disk");
+    let args = |out: &str| {
+        [
+            "train",
+            "--env",
+            "pendulum",
+            "--optimizer",
+            "cmaes",
+            "--scenarios",
+            "20",
+            "--seed",
+            "3",
+            "--horizon",
+            "50",
+            "--budget",
+            "3000",
+            "--heldout-scenarios",
+            "10",
+            "--out",
+            out,
+            "--json",
+        ]
+        .map(String::from)
+    };
+    let whole = dir.join("whole");
+    run_json(&args(&whole).each_ref().map(String::as_str));
+
+    let disk = Tmpfs::mount(&dir.join("disk"), "256k");
+    let out = format!("{}/run", disk.0);
+    // Leave about 24 KiB free: the run fills it after some 40 batches.
+    let filler = format!("{}/filler", disk.0);
+    std::fs::write(&filler, vec![0u8; 232 * 1024]).unwrap();
+    let output = run(&args(&out).each_ref().map(String::as_str));
+    assert_eq!(output.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert_user_error(output, "No space left on device");
+    assert!(
+        stderr.contains(&format!("cannot write {out}/")),
+        "names the file: {stderr}"
+    );
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.ends_with(".partial")), "{names:?}");
+    assert!(
+        names.contains(&"best_policy.json".to_string()),
+        "the best policy so far survives: {names:?}"
+    );
+
+    std::fs::remove_file(&filler).unwrap();
+    let mut resume = args(&out).to_vec();
+    resume.push("--resume".into());
+    let resumed = run_json(&resume.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(
+        std::fs::read(format!("{out}/policy.json")).unwrap(),
+        std::fs::read(format!("{whole}/policy.json")).unwrap()
+    );
+    // History and checkpoint agree: one well-formed line per batch, no repeats.
+    let history = std::fs::read_to_string(format!("{out}/history.jsonl")).unwrap();
+    let iterations: Vec<u64> = history
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).expect("a whole line")["iteration"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    assert!(
+        iterations.windows(2).all(|w| w[1] == w[0] + 1),
+        "{iterations:?}"
+    );
+    assert_eq!(
+        iterations.len() as u64,
+        resumed["iterations"].as_u64().unwrap()
+    );
+}
