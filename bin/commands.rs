@@ -7,7 +7,6 @@ use anyhow::{Context, Result};
 use pegasus_core::{PolicyKind, ScenarioSet, Split};
 use pegasus_farm::WorkerOptions;
 use pegasus_session::{BenchConfig, TrainConfig};
-use serde_json::json;
 
 use crate::args::{
     BenchArgs, CompareArgs, EnvArgs, EvalArgs, FarmArgs, LandscapeArgs, LqgOptimumArgs, TrainArgs,
@@ -114,29 +113,17 @@ pub fn landscape(args: &LandscapeArgs) -> Result<()> {
     let (spec, center) =
         config::objective(objective, args.from.as_deref(), PolicyKind::Linear, None)?;
     let backend = config::backend(objective)?;
+    let direction = args.direction.as_deref();
     let line = pegasus_session::landscape(
         &spec,
         &backend,
         &center,
-        args.direction.as_deref(),
+        direction,
         args.points,
         args.span,
+        &args.svg,
     )?;
-    let m = spec.scenarios.count;
-    std::fs::write(&args.svg, line.svg(m))
-        .with_context(|| format!("cannot write --svg {}", args.svg.display()))?;
-    let mut out = std::io::stdout().lock();
-    if args.json {
-        let points = line.points_json();
-        writeln!(
-            out,
-            "{}",
-            json!({"scenarios": m, "seed": objective.seed, "points": points, "svg": args.svg})
-        )?;
-    } else {
-        writeln!(out, "{line}\ndrawn to {}", args.svg.display())?;
-    }
-    Ok(out.flush()?)
+    show(&line, args.json)
 }
 
 pub fn bench(args: &BenchArgs) -> Result<()> {

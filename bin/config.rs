@@ -3,18 +3,12 @@
 
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Duration;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use pegasus_core::{Environment, PolicyKind, TaskSpec};
 use pegasus_session::{BackendSpec, FarmSettings, Hyperparameters, ObjectiveChoice, PolicyChoice};
 
 use crate::args::{EnvArgs, FarmArgs, ObjectiveArgs, SearchArgs};
-
-/// The longest stall timeout accepted: a day.
-const MAX_STALL_SECONDS: f64 = 86_400.0;
-/// The longest spin accepted: a second.
-const MAX_SPIN_US: u64 = 1_000_000;
 
 /// The JSON of `--env-config`, if given, and how to name it in messages.
 fn env_config(args: &EnvArgs) -> Result<(Option<serde_json::Value>, String)> {
@@ -60,25 +54,13 @@ pub fn objective(
 
 /// The farm's settings of the flags, for workers of this executable.
 pub fn farm_settings(args: &FarmArgs) -> Result<FarmSettings> {
-    let seconds = args.stall_timeout;
-    if !(seconds.is_finite() && seconds > 0.0 && seconds <= MAX_STALL_SECONDS) {
-        bail!(
-            "--stall-timeout must be a positive number of seconds up to {MAX_STALL_SECONDS}, not {seconds}"
-        );
-    }
-    if args.spin_us > MAX_SPIN_US {
-        bail!(
-            "--spin-us must be at most {MAX_SPIN_US}, not {}",
-            args.spin_us
-        );
-    }
     let program =
         std::env::current_exe().context("cannot find the pegasus executable for workers")?;
-    Ok(FarmSettings {
+    Ok(FarmSettings::checked(
         program,
-        stall_timeout: Duration::from_secs_f64(seconds),
-        spin: Duration::from_micros(args.spin_us),
-    })
+        args.stall_timeout,
+        args.spin_us,
+    )?)
 }
 
 /// The backend of `--backend`, `--workers` and `--noise-memory`.

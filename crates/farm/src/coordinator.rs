@@ -542,24 +542,19 @@ impl Farm {
                                header: &ResultHeader,
                                numbers: &[f64]|
              -> Result<(), FarmError> {
-                let position = outstanding.iter().position(|a| {
-                    kind == expected
-                        && header.batch_id == batch_id
-                        && a.slot == header.slot
-                        && a.start == header.start
-                        && a.end == header.end
-                });
-                let Some(position) = position else {
+                let Some(position) = answered(
+                    &outstanding,
+                    expected,
+                    kind,
+                    batch_id,
+                    rows,
+                    header,
+                    numbers.len(),
+                )?
+                else {
                     return Ok(()); // a late answer to a range given to someone else
                 };
                 let (start, end) = (header.start as usize, header.end as usize);
-                let len = end - start;
-                if numbers.len() != rows * len || header.rows != rows as u64 {
-                    return Err(FarmError::Worker {
-                        slot: header.slot,
-                        message: format!("sent {} numbers for {rows} × {len}", numbers.len()),
-                    });
-                }
                 table.put(start..end, numbers);
                 steps += header.steps;
                 compute = compute.max(Duration::from_nanos(header.compute_nanos));
@@ -606,6 +601,40 @@ impl Farm {
         };
         Ok((table, steps))
     }
+}
+
+/// Which of the `outstanding` assignments a result of `kind` answers: `None` for a
+/// stray or late one (another batch, another range, another kind), an error for one
+/// that answers an assignment with the wrong amount of numbers. A result accepted here
+/// fits its place in the table: its range is one we assigned, its numbers
+/// `rows × len`.
+fn answered(
+    outstanding: &[Assignment],
+    expected: ResultKind,
+    kind: ResultKind,
+    batch_id: u64,
+    rows: usize,
+    header: &ResultHeader,
+    numbers: usize,
+) -> Result<Option<usize>, FarmError> {
+    let position = outstanding.iter().position(|a| {
+        kind == expected
+            && header.batch_id == batch_id
+            && a.slot == header.slot
+            && a.start == header.start
+            && a.end == header.end
+    });
+    let Some(position) = position else {
+        return Ok(None);
+    };
+    let len = (header.end - header.start) as usize;
+    if Some(numbers) != rows.checked_mul(len) || header.rows != rows as u64 {
+        return Err(FarmError::Worker {
+            slot: header.slot,
+            message: format!("sent {numbers} numbers for {rows} × {len}"),
+        });
+    }
+    Ok(Some(position))
 }
 
 impl Evaluator for Farm {
@@ -661,6 +690,40 @@ impl Drop for Farm {
         for worker in &mut self.workers {
             let _ = worker.child.kill();
             let _ = worker.child.wait();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        /// Arbitrary result headers never panic the coordinator, and one it accepts
+        /// always fits the table.
+        #[test]
+        fn arbitrary_result_headers_are_accepted_only_where_they_fit(
+            slot in 0u32..4, start in 0u64..40, end in 0u64..40, batch in 0u64..3,
+            header_rows in 0u64..6, numbers in 0usize..200, kind in 1u32..8,
+            rows in 1usize..5, m in 1usize..40,
+        ) {
+            let outstanding: Vec<Assignment> = slices(m, 3)
+                .into_iter()
+                .enumerate()
+                .map(|(i, r)| Assignment { slot: i as u32, reserved: 0, start: r.start as u64, end: r.end as u64 })
+                .collect();
+            let header = ResultHeader { slot, start, end, batch_id: batch, rows: header_rows, ..ResultHeader::default() };
+            let Ok(kind) = ResultKind::try_from(kind) else { return Ok(()) };
+            if let Ok(Some(p)) = answered(&outstanding, ResultKind::Payoffs, kind, 1, rows, &header, numbers) {
+                let a = outstanding[p];
+                prop_assert!(a.start < a.end && a.end as usize <= m);
+                prop_assert_eq!(numbers, rows * (a.end - a.start) as usize);
+                let mut table = ScenarioTable::new(rows, m);
+                table.put(a.start as usize..a.end as usize, &vec![1.0; numbers]);
+            }
         }
     }
 }

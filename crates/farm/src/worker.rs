@@ -438,3 +438,38 @@ fn parent_alive(parent_pid: u32) -> Result<(), FarmError> {
         Err(FarmError::CoordinatorGone)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        /// Arbitrary request headers never panic a worker, and one it accepts has
+        /// assignments inside the scenario set and a payload of whole candidates.
+        #[test]
+        fn arbitrary_request_headers_are_refused_or_fit(
+            kind in any::<u32>(), split in 0u32..4, count in any::<u64>(), candidates in any::<u64>(),
+            dim in 0u64..8, payload in 0usize..64, assignment_count in any::<u32>(),
+            ranges in proptest::collection::vec((any::<u64>(), any::<u64>()), 0..4),
+        ) {
+            let mut header = RequestHeader {
+                kind, split, scenario_count: count, candidates, dim, assignment_count,
+                ..RequestHeader::default()
+            };
+            for (i, (start, end)) in ranges.iter().enumerate() {
+                header.assignments[i] = Assignment { slot: 0, reserved: 0, start: *start, end: *end };
+            }
+            let Ok(kind) = RequestKind::try_from(header.kind) else { return Ok(()) };
+            let Ok(scenarios) = header.scenarios() else { return Ok(()) };
+            if check_request(kind, &header, payload, 3).is_ok() && kind != RequestKind::Stop {
+                prop_assert_eq!(header.candidates * header.dim, payload as u64);
+                for a in header.assignments() {
+                    prop_assert!(a.start < a.end && a.end as usize <= scenarios.count);
+                }
+            }
+        }
+    }
+}

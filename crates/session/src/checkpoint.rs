@@ -296,11 +296,11 @@ fn diff(theirs: &serde_json::Value, ours: &serde_json::Value, at: String, out: &
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use pegasus_optim::{CmaEs, CmaEsConfig};
 
-    fn checkpoint() -> Checkpoint {
+    pub(crate) fn checkpoint() -> Checkpoint {
         let mut state = RunState::new();
         state.best = vec![0.5, -1.0];
         state.best_value = -3.25;

@@ -12,9 +12,15 @@ use pegasus_core::{ScenarioSet, TaskSpec};
 use crate::error::SessionError;
 use crate::objective::{BackendSpec, build_evaluator};
 
-/// V̂ at each point of the line.
+/// V̂ at each point of the line, and the SVG it was drawn to.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Landscape {
+    /// Scenarios per point.
+    pub scenarios: usize,
+    /// Their seed.
+    pub seed: u64,
+    /// The SVG file.
+    pub svg: std::path::PathBuf,
     /// The positions along the unit direction.
     pub ts: Vec<f64>,
     /// V̂ on the fixed scenarios (NaN where undefined).
@@ -25,7 +31,9 @@ pub struct Landscape {
 
 /// V̂ at `points` points from `center − span·u` to `center + span·u`, `u` the unit
 /// vector along the parameters of the policy file `direction` (of the same class as
-/// the spec's), or along a random direction drawn from the scenarios' seed.
+/// the spec's), or along a random direction drawn from the scenarios' seed; drawn to
+/// the SVG file `svg`.
+#[allow(clippy::too_many_arguments)]
 pub fn landscape(
     spec: &TaskSpec,
     backend: &BackendSpec,
@@ -33,6 +41,7 @@ pub fn landscape(
     direction: Option<&std::path::Path>,
     points: usize,
     span: f64,
+    svg: &std::path::Path,
 ) -> Result<Landscape, SessionError> {
     let what = format!("--points {points} × {} scenarios", spec.scenarios.count);
     crate::limits::check_table_fits(points, spec.scenarios.count, &what)?;
@@ -89,19 +98,30 @@ pub fn landscape(
         let set = ScenarioSet::training(seed ^ (0x6672_6573_6800_0000 + i as u64), m);
         fresh.push(evaluator.evaluate(&set, &point(t))?.values_or(f64::NAN)[0]);
     }
-    Ok(Landscape { ts, fixed, fresh })
+    let line = Landscape {
+        scenarios: m,
+        seed,
+        svg: svg.to_path_buf(),
+        ts,
+        fixed,
+        fresh,
+    };
+    crate::run::write_atomically(svg, line.svg_text().as_bytes())?;
+    Ok(line)
 }
 
 impl Landscape {
     /// The picture, as a self-contained SVG.
-    pub fn svg(&self, m: usize) -> String {
-        svg(&self.ts, &self.fixed, &self.fresh, m)
+    pub fn svg_text(&self) -> String {
+        svg(&self.ts, &self.fixed, &self.fresh, self.scenarios)
     }
+}
 
-    /// The points as JSON (`null` where V̂ is undefined).
-    pub fn points_json(&self) -> serde_json::Value {
+impl serde::Serialize for Landscape {
+    /// `{scenarios, seed, points: [{t, fixed, fresh}], svg}`, `null` where V̂ is undefined.
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let finite = crate::run::finite;
-        (0..self.ts.len())
+        let points: Vec<_> = (0..self.ts.len())
             .map(|i| {
                 serde_json::json!({
                     "t": self.ts[i],
@@ -109,7 +129,9 @@ impl Landscape {
                     "fresh": finite(self.fresh[i]),
                 })
             })
-            .collect()
+            .collect();
+        serde_json::json!({"scenarios": self.scenarios, "seed": self.seed, "points": points, "svg": self.svg})
+            .serialize(s)
     }
 }
 
@@ -127,7 +149,7 @@ impl std::fmt::Display for Landscape {
                 self.ts[i], self.fixed[i], self.fresh[i]
             )?;
         }
-        Ok(())
+        write!(f, "\ndrawn to {}", self.svg.display())
     }
 }
 

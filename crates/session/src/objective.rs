@@ -46,7 +46,41 @@ pub struct FarmSettings {
     pub spin: Duration,
 }
 
+/// The longest stall timeout accepted: a day.
+const MAX_STALL_SECONDS: f64 = 86_400.0;
+/// The longest spin accepted: a second.
+const MAX_SPIN_US: u64 = 1_000_000;
+
 impl FarmSettings {
+    /// Settings from a user's numbers (`--stall-timeout` seconds, `--spin-us`),
+    /// bounded so that no deadline overflows.
+    pub fn checked(
+        program: PathBuf,
+        stall_seconds: f64,
+        spin_us: u64,
+    ) -> Result<FarmSettings, SessionError> {
+        if !(stall_seconds.is_finite() && stall_seconds > 0.0 && stall_seconds <= MAX_STALL_SECONDS)
+        {
+            return Err(SessionError::setting(
+                "--stall-timeout",
+                format!(
+                    "must be a positive number of seconds up to {MAX_STALL_SECONDS}, not {stall_seconds}"
+                ),
+            ));
+        }
+        if spin_us > MAX_SPIN_US {
+            return Err(SessionError::setting(
+                "--spin-us",
+                format!("must be at most {MAX_SPIN_US}, not {spin_us}"),
+            ));
+        }
+        Ok(FarmSettings {
+            program,
+            stall_timeout: Duration::from_secs_f64(stall_seconds),
+            spin: Duration::from_micros(spin_us),
+        })
+    }
+
     /// Defaults (2 s, 50 µs) for workers of `program`.
     pub fn new(program: PathBuf) -> FarmSettings {
         FarmSettings {
@@ -126,6 +160,15 @@ pub fn policy_from_file(
     env: &dyn Environment,
 ) -> Result<(PolicySpec, Vec<f64>), SessionError> {
     let file: PolicyFile = read_json(path, "policy file")?;
+    policy_for_env(file, path, env)
+}
+
+/// The policy class and θ of `file` (read from `path`, named in errors) for `env`.
+pub fn policy_for_env(
+    file: PolicyFile,
+    path: &Path,
+    env: &dyn Environment,
+) -> Result<(PolicySpec, Vec<f64>), SessionError> {
     let sim = env.simulator();
     let refuse = |problem: String| SessionError::Policy {
         path: path.to_path_buf(),

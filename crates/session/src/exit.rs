@@ -1,0 +1,66 @@
+//! How a command ends for the person who ran it: one line on stderr and an exit
+//! status of 0, 1, 2, or 128 + a signal; never a backtrace.
+
+use std::error::Error;
+use std::process::ExitCode;
+
+/// Makes a panic (a defect, never the answer to an input) print one line; the caller
+/// catches the unwind and exits 1 instead of 101.
+pub fn report_panics_in_one_line() {
+    std::panic::set_hook(Box::new(|info| {
+        let message = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        let place = info
+            .location()
+            .map_or(String::new(), |l| format!(" at {l}"));
+        crate::run::tell_user(format_args!(
+            "error: internal error{place}: {message} (a bug: please report it)"
+        ));
+    }));
+}
+
+/// The error and its causes on one line, leaving out a cause whose text the line
+/// already holds (library errors often carry their source's text).
+pub fn one_line(err: &(dyn Error + 'static)) -> String {
+    let mut line = String::new();
+    let mut cause = Some(err);
+    while let Some(e) = cause {
+        let text = e.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+        cause = e.source();
+    }
+    line
+}
+
+/// The exit of a command that failed with `err`: 0 for a reader that stopped reading
+/// (`pegasus … | head`), 128 + the signal for a requested stop, 1 otherwise, each
+/// with its one line.
+pub fn exit_for(err: &(dyn Error + 'static)) -> ExitCode {
+    let mut cause = Some(err);
+    while let Some(e) = cause {
+        if e.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+        {
+            return ExitCode::SUCCESS;
+        }
+        cause = e.source();
+    }
+    if let Some(signal) = pegasus_core::stop_requested() {
+        let name = crate::error::signal_name(signal);
+        crate::run::tell_user(format_args!(
+            "error: stopped by {name}; what was written so far is kept"
+        ));
+        return ExitCode::from((128 + signal).clamp(0, 255) as u8);
+    }
+    crate::run::tell_user(format_args!("error: {}", one_line(err)));
+    ExitCode::FAILURE
+}
