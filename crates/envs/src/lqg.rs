@@ -30,6 +30,17 @@
 //! gain `u = −Fx̂` follows from the stationary covariance `S` of `z = [x; x̂]`:
 //! `S = MSM' + G·diag(W, V)·G'` with `M = [[A, −BF], [LCA, (I−LC)A − BF]]` and
 //! `G = [[I, 0], [LC, L]]`; `J(F) = tr(Q S_xx) + tr(F'RF S_x̂x̂)`.
+//!
+//! Numerics at any scale: definiteness is judged against each matrix's own size, and
+//! the structural tests (PBH, `rank [A − λI, B] = n` for every `|λ| ≥ 1`) on the pencil
+//! scaled column-wise, so `B` of 10¹⁰ or `R` of 10⁻²⁰ is judged as `B` or `R` of 1. A
+//! Riccati equation is solved by doubling and its solution checked against the
+//! equation; when doubling fails or misses (an input weight far from `B'PB` makes
+//! `I + GH` numerically singular), Newton's method (Hewer 1971) finishes from a
+//! stabilizing gain, inverting `R + B'PB` and never `R`. A failed stabilizability or
+//! detectability test that a solve with clearly stable closed loops contradicts was a
+//! rounding artefact and is overruled; a refusal names the test, or the equation and
+//! its matrices.
 
 use nalgebra::{Complex, DMatrix};
 use pegasus_core::{
@@ -185,6 +196,19 @@ pub enum LqgError {
         /// Its smallest eigenvalue.
         smallest_eigenvalue: f64,
     },
+    /// `R` or `V` whose eigenvalues are positive but so spread that the smallest is
+    /// within rounding of 0 (10⁻¹² of its largest entry).
+    #[error(
+        "matrix {matrix} is singular to working precision: its eigenvalues run from {smallest_eigenvalue:e} to {largest_eigenvalue:e}"
+    )]
+    NumericallySingular {
+        /// The matrix (`R` or `V`).
+        matrix: &'static str,
+        /// Its smallest eigenvalue.
+        smallest_eigenvalue: f64,
+        /// Its largest eigenvalue.
+        largest_eigenvalue: f64,
+    },
     /// `Q` or `W` with a negative eigenvalue.
     #[error(
         "matrix {matrix} is not positive semi-definite (smallest eigenvalue {smallest_eigenvalue:e})"
@@ -197,17 +221,25 @@ pub enum LqgError {
     },
     /// A mode of `A` on or outside the unit circle that `B` cannot steer.
     #[error(
-        "matrix B: the pair (A, B) is not stabilizable: the mode {mode} of A cannot be steered"
+        "matrix B: the pair (A, B) is not stabilizable: the mode {mode} of A cannot be steered{}",
+        rank_note(*reach)
     )]
     NotStabilizable {
         /// The eigenvalue of `A`.
         mode: Complex<f64>,
+        /// The smallest singular value of the scaled PBH pencil, relative to its largest.
+        reach: f64,
     },
     /// A mode of `A` on or outside the unit circle that `C` does not observe.
-    #[error("matrix C: the pair (A, C) is not detectable: the mode {mode} of A is not observed")]
+    #[error(
+        "matrix C: the pair (A, C) is not detectable: the mode {mode} of A is not observed{}",
+        rank_note(*reach)
+    )]
     NotDetectable {
         /// The eigenvalue of `A`.
         mode: Complex<f64>,
+        /// The smallest singular value of the scaled PBH pencil, relative to its largest.
+        reach: f64,
     },
     /// An unstable mode of `A` that `Q` does not penalize.
     #[error(
@@ -225,8 +257,11 @@ pub enum LqgError {
         /// The eigenvalue of `A`.
         mode: Complex<f64>,
     },
-    /// A Riccati equation could not be solved.
-    #[error("{equation} Riccati equation: {failure}")]
+    /// A Riccati equation could not be solved (though every structural test passed).
+    #[error(
+        "the {equation} Riccati equation in {} has no solution: {failure}",
+        unknowns(equation)
+    )]
     Riccati {
         /// `"control"` (`A, B, Q, R`) or `"filter"` (`A', C', W, V`).
         equation: &'static str,
@@ -240,15 +275,62 @@ pub enum LqgError {
         what: &'static str,
     },
     /// The optimal gain leaves `A − BK` unstable.
-    #[error("matrix Q: the optimal control does not stabilize the system")]
-    UnstableControl,
+    #[error(
+        "the control Riccati equation in A, B, Q, R: its gain K leaves A − BK with spectral radius {radius} (≥ 1){}",
+        weight_hint("R", "B'PB", *weight_ratio, "control is too costly to move")
+    )]
+    UnstableControl {
+        /// The spectral radius of `A − BK`.
+        radius: f64,
+        /// `‖R‖ / ‖B'PB‖`: how much heavier the input weight is than what it buys.
+        weight_ratio: f64,
+    },
     /// The Kalman gain leaves `(I − LC)A` unstable.
-    #[error("matrix W: the Kalman filter's error dynamics are unstable")]
-    UnstableFilter,
+    #[error(
+        "the filter Riccati equation in A, C, W, V: its gain L leaves (I − LC)A with spectral radius {radius} (≥ 1){}",
+        weight_hint("V", "CΣC'", *weight_ratio, "observations are too noisy to reveal")
+    )]
+    UnstableFilter {
+        /// The spectral radius of `(I − LC)A`.
+        radius: f64,
+        /// `‖V‖ / ‖CΣC'‖`: how much heavier the observation noise is than the signal.
+        weight_ratio: f64,
+    },
 }
 
-/// Why the doubling iteration of a Riccati equation gave no solution.
-#[derive(Clone, Copy, Debug, thiserror::Error, PartialEq, Eq)]
+/// A rank test's margin, when it is not plainly zero: a mode reached at 10⁻¹⁰ of the
+/// pencil's scale may be a rounding artefact of a badly scaled system, and the user
+/// should see how close the verdict was.
+fn rank_note(reach: f64) -> String {
+    if reach > 1e-13 {
+        format!(" (the rank test reaches it at {reach:.1e} of its scale, below {RANK_TOLERANCE:e})")
+    } else {
+        String::new()
+    }
+}
+
+/// The matrices of a Riccati equation, for messages.
+fn unknowns(equation: &str) -> &'static str {
+    match equation {
+        "control" => "A, B, Q, R",
+        _ => "A', C', W, V",
+    }
+}
+
+/// Why a closed loop stays on the unit circle when the weight dwarfs what it weighs:
+/// the optimal correction is then below double precision.
+fn weight_hint(weight: &str, against: &str, ratio: f64, consequence: &str) -> String {
+    if ratio > 1e12 {
+        format!(
+            ": matrix {weight} is {ratio:.1e} times {against}, so the {consequence} the modes of A on the unit circle within double precision"
+        )
+    } else {
+        String::new()
+    }
+}
+
+/// Why a Riccati equation gave no solution.
+#[derive(Clone, Copy, Debug, thiserror::Error, PartialEq)]
 #[non_exhaustive]
 pub enum RiccatiFailure {
     /// The input weight (`R`, or `V` for the filter) cannot be inverted.
@@ -266,6 +348,15 @@ pub enum RiccatiFailure {
     /// No fixed point within the iteration limit.
     #[error("the Riccati iteration did not converge")]
     NotConverged,
+    /// Neither the doubling iteration nor Newton's method found a solution that meets
+    /// the equation to [`RICCATI_TOLERANCE`].
+    #[error(
+        "no solution meets it: the closest misses by {residual:e} of its terms (the tolerance is {RICCATI_TOLERANCE:e})"
+    )]
+    Inaccurate {
+        /// The smallest relative residual reached.
+        residual: f64,
+    },
 }
 
 /// Why a policy file is not a gain whose exact cost [`Lqg::gain_of_policy`] can read.
@@ -404,12 +495,6 @@ impl Lqg {
         check_symmetric_definite("R", &r, true)?;
         check_symmetric_definite("W", &w, false)?;
         check_symmetric_definite("V", &v, true)?;
-        check_stabilizable(&a, &b).map_err(|mode| LqgError::NotStabilizable { mode })?;
-        check_stabilizable(&a.transpose(), &c.transpose())
-            .map_err(|mode| LqgError::NotDetectable { mode })?;
-        check_stabilizable(&a.transpose(), &q).map_err(|mode| LqgError::UncostedMode { mode })?;
-        check_stabilizable(&a, &w).map_err(|mode| LqgError::UnexcitedMode { mode })?;
-
         let matrices = Matrices {
             a,
             b,
@@ -419,7 +504,15 @@ impl Lqg {
             w,
             v,
         };
-        let optimum = solve(&matrices)?;
+        let optimum = match structural_defect(&matrices) {
+            None => solve(&matrices, 0.0)?,
+            Some((defect, false)) => return Err(defect.into()),
+            // A rank decision on an ill-scaled pencil is only numerical: a solve whose
+            // closed loops are stable with room to spare proves the pair is fine.
+            Some((defect, true)) => {
+                solve(&matrices, CONFIRMED_MARGIN).map_err(|_| ConfigError::from(defect))?
+            }
+        };
         let rows = Rows {
             a: row_major(&matrices.a),
             b: row_major(&matrices.b),
@@ -532,22 +625,34 @@ fn matrix(
     Ok(DMatrix::from_fn(rows.len(), width, |i, j| rows[i][j]))
 }
 
-/// Symmetric, and positive definite (`strict`) or semi-definite.
+/// Symmetric, and positive definite (`strict`) or semi-definite, each judged against
+/// the matrix's own size `‖m‖` (its largest entry), never against 1: `R` of 10⁻²⁰ is
+/// as positive definite as `R` of 1. Symmetric means `|mᵢⱼ − mⱼᵢ| ≤ 10⁻¹²‖m‖`;
+/// definite, a smallest eigenvalue above 10⁻¹²‖m‖ (below it the eigensolver's rounding
+/// cannot tell it from 0); semi-definite, one above −10⁻¹²‖m‖.
 fn check_symmetric_definite(
     name: &'static str,
     m: &DMatrix<f64>,
     strict: bool,
 ) -> Result<(), LqgError> {
-    let scale = m.amax().max(1.0);
+    let scale = m.amax();
     if (m - m.transpose()).amax() > 1e-12 * scale {
         return Err(LqgError::NotSymmetric { matrix: name });
     }
-    let smallest = m.clone().symmetric_eigenvalues().min();
+    let eigenvalues = m.clone().symmetric_eigenvalues();
+    let smallest = eigenvalues.min();
     let tolerance = 1e-12 * scale;
-    if strict && smallest <= tolerance {
+    if strict && smallest <= 0.0 {
         return Err(LqgError::NotPositiveDefinite {
             matrix: name,
             smallest_eigenvalue: smallest,
+        });
+    }
+    if strict && smallest <= tolerance {
+        return Err(LqgError::NumericallySingular {
+            matrix: name,
+            smallest_eigenvalue: smallest,
+            largest_eigenvalue: eigenvalues.max(),
         });
     }
     if !strict && smallest < -tolerance {
@@ -559,27 +664,92 @@ fn check_symmetric_definite(
     Ok(())
 }
 
+/// Singular values of a scaled PBH pencil below this fraction of the largest count as
+/// zero.
+const RANK_TOLERANCE: f64 = 1e-9;
+
+/// How far inside the unit circle the closed loops must lie to overrule a failed
+/// stabilizability or detectability test: a mode the test calls unsteerable, if it is,
+/// stays at its |λ| ≥ 1 in `A − BK`, up to rounding.
+const CONFIRMED_MARGIN: f64 = 1e-8;
+
+/// The first failed structural test, in the order stabilizable (B), detectable (C),
+/// costed (Q), excited (W); with `true` when it is one of the first two, which a solve
+/// can overrule (they ask whether some gain works, which the solve answers exactly,
+/// while the last two ask whether the optimal one does).
+fn structural_defect(s: &Matrices) -> Option<(LqgError, bool)> {
+    let (a, at) = (&s.a, &s.a.transpose());
+    type Defect = fn(Complex<f64>, f64) -> LqgError;
+    type Verdict = Result<(), (Complex<f64>, f64)>;
+    let tests: [(Verdict, Defect); 4] = [
+        (check_stabilizable(a, &s.b), |mode, reach| {
+            LqgError::NotStabilizable { mode, reach }
+        }),
+        (check_stabilizable(at, &s.c.transpose()), |mode, reach| {
+            LqgError::NotDetectable { mode, reach }
+        }),
+        (check_stabilizable(at, &s.q), |mode, _| {
+            LqgError::UncostedMode { mode }
+        }),
+        (check_stabilizable(a, &s.w), |mode, _| {
+            LqgError::UnexcitedMode { mode }
+        }),
+    ];
+    let failed: Vec<(usize, LqgError)> = tests
+        .into_iter()
+        .enumerate()
+        .filter_map(|(i, (result, error))| {
+            result.err().map(|(mode, reach)| (i, error(mode, reach)))
+        })
+        .collect();
+    let overrulable = failed.iter().all(|(i, _)| *i < 2);
+    failed
+        .into_iter()
+        .next()
+        .map(|(_, error)| (error, overrulable))
+}
+
 /// The Popov–Belevitch–Hautus test: every eigenvalue `λ` of `a` with `|λ| ≥ 1` has
-/// `rank [a − λI, b] = n`. Returns the first offending eigenvalue.
-fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), Complex<f64>> {
+/// `rank [a − λI, b] = n`. Returns the first offending eigenvalue. The rank is that of
+/// the pencil scaled column-wise, which leaves it unchanged: `a − λI` by
+/// `max(|a|, |λ|)` as a whole (its columns carry λ's rounding error, which a column of
+/// its own must not inflate) and each column of `b` to unit length, so that `B` of
+/// 10¹⁰ or 10⁻¹⁰ is judged as `B` of 1. Singular values below 10⁻⁹ of the largest
+/// count as zero ([`RANK_TOLERANCE`]).
+fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), (Complex<f64>, f64)> {
     let n = a.nrows();
     let complex = |m: &DMatrix<f64>| m.map(|x| Complex::new(x, 0.0));
+    let mut b = b.clone();
+    for mut column in b.column_iter_mut() {
+        let norm = column.norm();
+        if norm > 0.0 {
+            column /= norm;
+        }
+    }
     for lambda in eigenvalues(a).iter() {
         if lambda.norm() < 1.0 - 1e-9 {
             continue;
         }
+        let scale = a.amax().max(lambda.norm());
         let mut pencil = DMatrix::<Complex<f64>>::zeros(n, n + b.ncols());
-        pencil
-            .view_mut((0, 0), (n, n))
-            .copy_from(&(complex(a) - DMatrix::identity(n, n) * *lambda));
+        pencil.view_mut((0, 0), (n, n)).copy_from(
+            &((complex(a) - DMatrix::identity(n, n) * *lambda) / Complex::new(scale, 0.0)),
+        );
         pencil
             .view_mut((0, n), (n, b.ncols()))
-            .copy_from(&complex(b));
+            .copy_from(&complex(&b));
         let singular = pencil.singular_values();
-        let largest = singular.max().max(1.0);
-        let rank = singular.iter().filter(|s| **s > 1e-9 * largest).count();
+        let largest = singular.max();
+        let rank = singular
+            .iter()
+            .filter(|s| **s > RANK_TOLERANCE * largest)
+            .count();
         if rank < n {
-            return Err(*lambda);
+            // The n-th largest singular value: the one the rank lacks.
+            let mut sorted: Vec<f64> = singular.iter().copied().collect();
+            sorted.sort_by(|x, y| y.total_cmp(x));
+            let reach = sorted.get(n - 1).map_or(0.0, |s| s / largest);
+            return Err((*lambda, reach));
         }
     }
     Ok(())
@@ -664,11 +834,179 @@ fn dare(
     Err(RiccatiFailure::NotConverged)
 }
 
-/// Solves the control and filter Riccati equations and the optimal cost.
-fn solve(s: &Matrices) -> Result<LqgOptimum, LqgError> {
+/// How far a Riccati solution may miss its equation, relative to the size of the
+/// equation's terms: the doubling iteration meets 10⁻¹⁵ on well-scaled systems, and an
+/// answer off by more than this (a cheap control's, once `R` is 10⁻³⁰ of `B'PB`) is not
+/// an answer.
+const RICCATI_TOLERANCE: f64 = 1e-8;
+
+/// How far `x` misses `X = A'XA − A'XB(R + B'XB)⁻¹B'XA + Q`, relative to the largest
+/// of those terms (∞ if `R + B'XB` is singular or a term is not finite).
+fn riccati_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> f64 {
+    let bxa = b.transpose() * x * a;
+    let Some(gain) = (r + b.transpose() * x * b).lu().solve(&bxa) else {
+        return f64::INFINITY;
+    };
+    let correction = bxa.transpose() * gain;
+    let axa = a.transpose() * x * a;
+    let residual = q + &axa - x - &correction;
+    let size = [q.amax(), axa.amax(), x.amax(), correction.amax()]
+        .into_iter()
+        .fold(0.0, f64::max);
+    let miss = residual.amax();
+    match (miss.is_finite() && size.is_finite(), size > 0.0) {
+        (false, _) => f64::INFINITY,
+        (true, false) => 0.0,
+        (true, true) => miss / size,
+    }
+}
+
+/// The gain `(R + B'XB)⁻¹B'XA` of a solution `x`, by LU (never `R⁻¹`).
+fn riccati_gain(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
+    (r + b.transpose() * x * b)
+        .lu()
+        .solve(&(b.transpose() * x * a))
+}
+
+/// `X = F'XF + M` for a stable `F`, by doubling (`X ← X + F'XF`, `F ← F²`); `None` if
+/// `F` is not stable or the sum does not settle.
+fn lyapunov(f: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    if spectral_radius(f) >= 1.0 {
+        return None;
+    }
+    let mut x = m.clone();
+    let mut power = f.clone();
+    for _ in 0..200 {
+        let next = &x + power.transpose() * &x * &power;
+        let change = (&next - &x).amax();
+        x = next;
+        power = &power * &power;
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if change <= 1e-16 * x.amax() {
+            return Some(x);
+        }
+    }
+    None
+}
+
+/// Newton's method on the Riccati equation (Hewer, "An iterative technique for the
+/// computation of the steady state gains for the discrete optimal regulator", IEEE
+/// TAC 1971) from the stabilizing gain `k`: each step solves the Lyapunov equation of
+/// `A − BK` and takes `K ← (R + B'XB)⁻¹B'XA`. It inverts `R + B'XB`, never `R`, so an
+/// input weight that is tiny (or huge) beside `B'XB` costs it nothing, and the
+/// iterates decrease to the stabilizing solution.
+fn hewer(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    mut k: DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
+    let mut last: Option<DMatrix<f64>> = None;
+    for _ in 0..100 {
+        let x = lyapunov(&(a - b * &k), &(q + k.transpose() * r * &k))?;
+        let x = (&x + x.transpose()) * 0.5;
+        k = riccati_gain(a, b, r, &x)?;
+        if let Some(previous) = &last
+            && (&x - previous).amax() <= 1e-15 * x.amax()
+        {
+            return Some(x);
+        }
+        last = Some(x);
+    }
+    last
+}
+
+/// The stabilizing solution of `X = A'XA − A'XB(R + B'XB)⁻¹B'XA + Q`, checked against
+/// the equation. The doubling iteration ([`dare`]) answers well-scaled systems; when it
+/// fails or misses the equation (an input weight far from `B'XB`, as with `B` of 10¹⁰
+/// or `R` of 10⁻²⁰: `I + GH` is then numerically singular), Newton's method
+/// ([`hewer`]) takes over from a stabilizing gain: the doubling's own, or that of the
+/// same system with a heavier input weight `R + δI`, which the doubling solves.
+fn riccati_solution(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    r_name: &'static str,
+) -> Result<DMatrix<f64>, RiccatiFailure> {
+    let doubling = dare(a, b, q, r, r_name);
+    let mut starts = Vec::new();
+    let mut residual = f64::INFINITY;
+    if let Ok(x) = &doubling {
+        residual = riccati_residual(a, b, q, r, x);
+        if residual <= RICCATI_TOLERANCE {
+            return doubling;
+        }
+        starts.extend(riccati_gain(a, b, r, x));
+    }
+    // The doubling stops on an absolute change once the solution is below 1: a cost of
+    // 10⁻²⁰ is solved as the same equation scaled to ‖Q‖ = 1 (X scales with Q and R).
+    let cost = q.amax();
+    if cost > 0.0
+        && cost.is_finite()
+        && cost != 1.0
+        && let Ok(x) = dare(a, b, &(q / cost), &(r / cost), r_name)
+    {
+        let x = x * cost;
+        let miss = riccati_residual(a, b, q, r, &x);
+        if miss <= RICCATI_TOLERANCE {
+            return Ok(x);
+        }
+        residual = residual.min(miss);
+        starts.extend(riccati_gain(a, b, r, &x));
+    }
+    // δ on the scale of B'QB, so that G = B(R + δI)⁻¹B' is of the order of Q⁻¹.
+    let scale = b.amax().powi(2) * q.amax();
+    let scale = if scale > 0.0 && scale.is_finite() {
+        scale
+    } else {
+        1.0
+    };
+    let m = b.ncols();
+    for factor in [1.0, 1e4, 1e8, 1e-4] {
+        let heavier = r + DMatrix::identity(m, m) * (factor * scale);
+        if let Ok(x) = dare(a, b, q, &heavier, r_name) {
+            starts.extend(riccati_gain(a, b, &heavier, &x));
+        }
+    }
+    for k in starts {
+        if spectral_radius(&(a - b * &k)) >= 1.0 {
+            continue;
+        }
+        if let Some(x) = hewer(a, b, q, r, k) {
+            let miss = riccati_residual(a, b, q, r, &x);
+            if miss <= RICCATI_TOLERANCE {
+                return Ok(x);
+            }
+            residual = residual.min(miss);
+        }
+    }
+    match doubling {
+        Err(failure) if residual.is_infinite() => Err(failure),
+        _ => Err(RiccatiFailure::Inaccurate { residual }),
+    }
+}
+
+/// Solves the control and filter Riccati equations and the optimal cost. The closed
+/// loops must have spectral radii below `1 − margin`.
+fn solve(s: &Matrices, margin: f64) -> Result<LqgOptimum, LqgError> {
     let riccati = |equation| move |failure| LqgError::Riccati { equation, failure };
     let singular = |what| LqgError::Singular { what };
-    let p = dare(&s.a, &s.b, &s.q, &s.r, "R").map_err(riccati("control"))?;
+    let p = riccati_solution(&s.a, &s.b, &s.q, &s.r, "R").map_err(riccati("control"))?;
     let btpb = s.b.transpose() * &p * &s.b;
     let k = (&s.r + &btpb)
         .try_inverse()
@@ -676,8 +1014,8 @@ fn solve(s: &Matrices) -> Result<LqgOptimum, LqgError> {
         * s.b.transpose()
         * &p
         * &s.a;
-    let sigma =
-        dare(&s.a.transpose(), &s.c.transpose(), &s.w, &s.v, "V").map_err(riccati("filter"))?;
+    let sigma = riccati_solution(&s.a.transpose(), &s.c.transpose(), &s.w, &s.v, "V")
+        .map_err(riccati("filter"))?;
     let innovation = &s.c * &sigma * s.c.transpose() + &s.v;
     let l = &sigma
         * s.c.transpose()
@@ -687,12 +1025,21 @@ fn solve(s: &Matrices) -> Result<LqgOptimum, LqgError> {
     let sigma_posterior = &sigma - &l * &s.c * &sigma;
     let lqr = (&p * &s.w).trace();
     let average_cost = lqr + (k.transpose() * (&s.r + &btpb) * &k * &sigma_posterior).trace();
-    if spectral_radius(&(&s.a - &s.b * &k)) >= 1.0 {
-        return Err(LqgError::UnstableControl);
+    let ratio = |weight: &DMatrix<f64>, against: &DMatrix<f64>| weight.amax() / against.amax();
+    let radius = spectral_radius(&(&s.a - &s.b * &k));
+    if radius >= 1.0 - margin {
+        return Err(LqgError::UnstableControl {
+            radius,
+            weight_ratio: ratio(&s.r, &btpb),
+        });
     }
     let n = s.a.nrows();
-    if spectral_radius(&((DMatrix::identity(n, n) - &l * &s.c) * &s.a)) >= 1.0 {
-        return Err(LqgError::UnstableFilter);
+    let radius = spectral_radius(&((DMatrix::identity(n, n) - &l * &s.c) * &s.a));
+    if radius >= 1.0 - margin {
+        return Err(LqgError::UnstableFilter {
+            radius,
+            weight_ratio: ratio(&s.v, &(&s.c * &sigma * s.c.transpose())),
+        });
     }
     Ok(LqgOptimum {
         gain: k,
@@ -979,6 +1326,148 @@ mod tests {
             with(|c| c.w = vec![vec![0.0, 0.0], vec![0.0, 0.0]]),
             LqgError::UnexcitedMode { .. }
         ));
+    }
+
+    /// The system of `edit` applied to the default, built or refused.
+    fn built(edit: impl FnOnce(&mut LqgConfig)) -> Result<Lqg, LqgError> {
+        let mut config = LqgConfig::default();
+        edit(&mut config);
+        Lqg::new(config).map_err(|e| match e {
+            ConfigError::Lqg(error) => error,
+            other => panic!("not an LQG error: {other:?}"),
+        })
+    }
+
+    /// The optimum is self-consistent: stable closed loops, and the Lyapunov route's
+    /// cost of `u = −Kx̂` is the closed form `J*`.
+    fn assert_consistent(lqg: &Lqg) {
+        let optimum = lqg.optimum();
+        let j = optimum.average_cost;
+        let exact = lqg
+            .average_cost_of_policy(&(-&optimum.gain))
+            .expect("the optimal closed loop is stable");
+        assert!(j.is_finite() && j > 0.0, "{j}");
+        assert!((exact - j).abs() <= 1e-6 * j, "J* {j}, Lyapunov {exact}");
+    }
+
+    /// Issue 10, item 12: `B` of 10¹⁰ is as controllable as `B` of 1, and was
+    /// refused as not stabilizable (then the doubling met a singular matrix). Its
+    /// optimum is that of `B/10¹⁰` with `R/10²⁰` (u scaled by 10¹⁰).
+    #[test]
+    fn a_controllable_b_of_1e10_builds() {
+        let big = built(|c| c.b = vec![vec![1e10], vec![1e10]]).unwrap();
+        assert_consistent(&big);
+        let unit = built(|c| {
+            c.b = vec![vec![1.0], vec![1.0]];
+            c.r = vec![vec![0.1e-20]];
+        })
+        .unwrap();
+        let (j_big, j_unit) = (big.optimum().average_cost, unit.optimum().average_cost);
+        assert!((j_big - j_unit).abs() <= 1e-9 * j_unit, "{j_big} {j_unit}");
+        let small = built(|c| c.b = vec![vec![1e-10], vec![1e-10]]).unwrap();
+        assert_consistent(&small);
+    }
+
+    /// Issue 10, item 12: `A₁₁ = 10⁶` was refused as not detectable, though `C = [1 0]`
+    /// observes both modes (`CA = [10⁶, 0.1]`). It builds with stable closed loops;
+    /// its filter barely sees the mode at 1 (`(I − LC)A` has radius 1 − 2.5·10⁻⁹), so
+    /// the 2n-state Lyapunov route of `average_cost_of_policy` is not asked of it.
+    #[test]
+    fn an_a11_of_1e6_builds() {
+        let lqg = built(|c| c.a[0][0] = 1e6).unwrap();
+        let (s, optimum) = (&lqg.matrices, lqg.optimum());
+        assert!(optimum.average_cost.is_finite() && optimum.average_cost > 0.0);
+        assert!(spectral_radius(&(&s.a - &s.b * &optimum.gain)) < 1.0);
+        let error_dynamics = (DMatrix::identity(2, 2) - &optimum.kalman_gain * &s.c) * &s.a;
+        assert!(spectral_radius(&error_dynamics) < 1.0);
+        let p = riccati_solution(&s.a, &s.b, &s.q, &s.r, "R").unwrap();
+        assert!(riccati_residual(&s.a, &s.b, &s.q, &s.r, &p) <= RICCATI_TOLERANCE);
+        let observed = built(|c| c.c = vec![vec![1e10, 0.0]]).unwrap();
+        assert_consistent(&observed);
+    }
+
+    /// Issue 10, item 12: `R = 10⁻²⁰` was refused as "not positive definite (smallest
+    /// eigenvalue 1e-20)". It is the cheap-control limit, `K = [200/21, 220/21]`
+    /// for the double integrator; and `R = 10⁻³⁰`, which the doubling answered with a
+    /// wrong `J*` of 0.152, now gives the same.
+    #[test]
+    fn an_r_of_1e_minus_20_builds_as_the_cheap_control_limit() {
+        let limit = [200.0 / 21.0, 220.0 / 21.0];
+        for r in [1e-20, 1e-30] {
+            let lqg = built(|c| c.r = vec![vec![r]]).unwrap();
+            assert_consistent(&lqg);
+            let k = &lqg.optimum().gain;
+            assert!(
+                (k[(0, 0)] - limit[0]).abs() < 1e-9 && (k[(0, 1)] - limit[1]).abs() < 1e-9,
+                "R = {r}: K = {k}"
+            );
+        }
+        let moderate = built(|c| c.r = vec![vec![1e-12]]).unwrap();
+        let cheap = built(|c| c.r = vec![vec![1e-20]]).unwrap();
+        let (a, b) = (
+            moderate.optimum().average_cost,
+            cheap.optimum().average_cost,
+        );
+        assert!((a - b).abs() < 1e-9, "{a} {b}");
+        // Tiny noise and tiny costs likewise.
+        assert_consistent(&built(|c| c.v = vec![vec![1e-20]]).unwrap());
+        assert_consistent(&built(|c| c.q = vec![vec![1e-20, 0.0], vec![0.0, 1e-20]]).unwrap());
+    }
+
+    /// Issue 10, item 12: `R = 10¹⁰⁰` was blamed on matrix Q. The control is then too
+    /// costly to move the double integrator's modes at 1 in double precision: the
+    /// error names R and the control equation (and `V = 10¹⁰⁰` names V and the filter).
+    #[test]
+    fn an_r_of_1e100_is_blamed_on_r_not_q() {
+        let error = built(|c| c.r = vec![vec![1e100]]).unwrap_err();
+        assert!(
+            matches!(error, LqgError::UnstableControl { weight_ratio, .. } if weight_ratio > 1e20),
+            "{error:?}"
+        );
+        let message = error.to_string();
+        assert!(
+            message.contains("control Riccati equation in A, B, Q, R")
+                && message.contains("matrix R is")
+                && !message.contains("matrix Q"),
+            "{message}"
+        );
+        let message = built(|c| c.v = vec![vec![1e100]]).unwrap_err().to_string();
+        assert!(
+            message.contains("filter Riccati equation") && message.contains("matrix V is"),
+            "{message}"
+        );
+        // A heavy weight the control can still afford builds.
+        assert_consistent(&built(|c| c.r = vec![vec![1e20]]).unwrap());
+    }
+
+    /// Definiteness against the matrix's own size: tiny is not singular, spread is.
+    #[test]
+    fn definiteness_is_judged_against_the_matrix_itself() {
+        let two_inputs = |c: &mut LqgConfig, r: [f64; 2]| {
+            c.b = vec![vec![0.005, 0.0], vec![0.1, 0.1]];
+            c.r = vec![vec![r[0], 0.0], vec![0.0, r[1]]];
+        };
+        assert!(built(|c| two_inputs(c, [1e-20, 2e-20])).is_ok());
+        let message = built(|c| two_inputs(c, [1.0, 1e-20]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.starts_with("matrix R is singular to working precision"),
+            "{message}"
+        );
+        assert!(built(|c| c.w = vec![vec![1e-30, 0.0], vec![0.0, 1e-30]]).is_ok());
+    }
+
+    /// A Riccati solution is checked against its equation: the default's residual is
+    /// at rounding level, and a wrong matrix misses.
+    #[test]
+    fn riccati_solutions_are_checked_against_the_equation() {
+        let s = LqgConfig::default();
+        let m = |rows: &Vec<Vec<f64>>| matrix("M", rows, None, None).unwrap();
+        let (a, b, q, r) = (m(&s.a), m(&s.b), m(&s.q), m(&s.r));
+        let p = riccati_solution(&a, &b, &q, &r, "R").unwrap();
+        assert!(riccati_residual(&a, &b, &q, &r, &p) < 1e-14);
+        assert!(riccati_residual(&a, &b, &q, &r, &(&p * 1.01)) > 1e-4);
     }
 
     #[test]
