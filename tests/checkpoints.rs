@@ -103,3 +103,34 @@ fn damaged_and_foreign_checkpoints_get_three_distinct_errors_and_change_nothing(
         policy
     );
 }
+
+/// A resume with another environment config or another optimizer setting is refused,
+/// naming what changed (before, another config gave a V̂ that matched neither run and
+/// a changed --step or --cmaes-population was silently ignored).
+#[test]
+fn resume_refuses_another_env_config_or_optimizer_setting_naming_it() {
+    let dir = Scratch::new("identity");
+    let out = dir.join("run");
+    let config = dir.write("c.json", r#"{"torque_noise_std": 0.2}"#);
+    let args = train_args(&out, "1");
+    run_json(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let resume_with = |extra: &[&str]| {
+        let mut args = train_args(&out, "1");
+        args.pop(); // --json
+        args.push("--resume".into());
+        args.extend(extra.iter().map(|s| s.to_string()));
+        run(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    assert_user_error(
+        resume_with(&["--env-config", &config]),
+        "belongs to another run: task.env_config {\"torque_noise_std\":0.2} (checkpoint: null)",
+    );
+    assert_user_error(
+        resume_with(&["--step", "0.5"]),
+        "settings.step 0.5 (checkpoint: 1.0)",
+    );
+    assert_user_error(
+        resume_with(&["--cmaes-population", "12"]),
+        "settings.cmaes_population 12 (checkpoint: null)",
+    );
+}

@@ -519,3 +519,144 @@ fn a_full_disk_stops_the_run_at_once_naming_the_file_and_resume_finishes_it() {
         resumed["iterations"].as_u64().unwrap()
     );
 }
+
+/// Across the command line, a hostile invocation ends with 1 (bad input) or 2 (bad
+/// usage), never 101 (a panic) or 134 (an abort).
+#[test]
+fn hostile_invocations_exit_with_1_or_2() {
+    let dir = Scratch::new("exits");
+    let big = dir.write("big.json", r#"{"A": [[1e308, 0], [0, 1]]}"#);
+    let empty = dir.write("empty.json", "");
+    let binary = dir.write("binary.json", "\u{0}\u{1}\u{2}");
+    let out = dir.join("run");
+    let run2 = dir.join("run2");
+    std::fs::create_dir_all(&run2).unwrap();
+    std::fs::write(format!("{run2}/checkpoint.bin"), "PGSCKPT\u{0}garbage").unwrap();
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["lqg-optimum", "--env-config", &big],
+        vec!["lqg-optimum", "--env-config", &empty],
+        vec![
+            "eval",
+            "--env",
+            "cartpole",
+            "--policy",
+            &binary,
+            "--scenarios",
+            "3",
+            "--seed",
+            "1",
+        ],
+        vec![
+            "eval",
+            "--env",
+            "cartpole",
+            "--policy",
+            &empty,
+            "--scenarios",
+            "0",
+            "--seed",
+            "1",
+        ],
+        vec![
+            "train",
+            "--env",
+            "lqg",
+            "--env-config",
+            &big,
+            "--scenarios",
+            "3",
+            "--seed",
+            "1",
+            "--out",
+            &out,
+        ],
+        vec![
+            "train",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "3",
+            "--seed",
+            "1",
+            "--out",
+            &run2,
+            "--resume",
+        ],
+        vec![
+            "train",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "3",
+            "--seed",
+            "-1",
+            "--out",
+            &out,
+        ],
+        vec![
+            "train",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "3",
+            "--seed",
+            "1",
+            "--out",
+            &out,
+            "--step",
+            "-1",
+        ],
+        vec![
+            "train",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "3",
+            "--seed",
+            "1",
+            "--out",
+            &out,
+            "--optimizer",
+            "ars",
+            "--ars-top",
+            "9",
+        ],
+        vec![
+            "compare",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "50",
+            "--seed",
+            "1",
+            "--rollouts",
+            "10",
+        ],
+        vec![
+            "landscape",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "3",
+            "--seed",
+            "1",
+            "--span",
+            "inf",
+            "--svg",
+            &out,
+        ],
+        vec!["sim", "step", "--env", "bicycle", "--env-config", &binary],
+        vec!["bench", "--env", "nope"],
+    ];
+    for args in cases {
+        let output = run(&args);
+        let code = output.status.code();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            matches!(code, Some(1) | Some(2)),
+            "{args:?} exited {code:?}: {stderr}"
+        );
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
+        assert!(!stderr.contains("internal error"), "{args:?}: {stderr}");
+    }
+}

@@ -331,12 +331,15 @@ impl Evaluation {
             return None;
         }
         let m = self.scenarios as f64;
-        let squares: f64 = self
-            .payoffs(c)
-            .iter()
-            .map(|p| (p - mean) * (p - mean))
-            .sum();
-        Some((squares / (m - 1.0)).sqrt() / m.sqrt())
+        // Deviations scaled by the largest, so that payoffs near 1e154 and beyond do
+        // not overflow when squared.
+        let deviations = || self.payoffs(c).iter().map(|p| (p - mean).abs());
+        let scale = deviations().fold(0.0, f64::max);
+        if scale == 0.0 || !scale.is_finite() {
+            return Some(scale);
+        }
+        let squares: f64 = deviations().map(|d| (d / scale) * (d / scale)).sum();
+        Some(scale * (squares / (m - 1.0)).sqrt() / m.sqrt())
     }
 
     /// Steps simulated for the whole batch.
@@ -375,6 +378,15 @@ mod tests {
         );
         assert_eq!(evaluation.standard_error(0), Some(1.0 / 3f64.sqrt()));
         assert_eq!(evaluation.standard_error(1), None);
+    }
+
+    #[test]
+    fn the_standard_error_of_huge_payoffs_is_finite() {
+        let evaluation = Evaluation::from_payoffs(2, vec![1e154, -1e154], 0);
+        let se = evaluation.standard_error(0).unwrap();
+        assert!((se / 1e154 - 1.0).abs() < 1e-12, "{se}");
+        let evaluation = Evaluation::from_payoffs(2, vec![1e300, -1e300], 0);
+        assert!(evaluation.standard_error(0).unwrap().is_finite());
     }
 
     #[test]

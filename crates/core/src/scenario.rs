@@ -333,6 +333,31 @@ mod tests {
         normals: 2,
     };
 
+    /// The noise budget counts what a kept scenario really holds: its struct with the
+    /// generators, and its numbers up to the horizon (the numbers alone undercounted).
+    #[test]
+    fn a_kept_scenario_fits_its_footprint() {
+        let set = ScenarioSet::training(3, 10);
+        for horizon in [1, 7, 200] {
+            let mut noise = set.noise(4, RESET, STEP, STEP, horizon);
+            for t in 0..horizon {
+                let (env, policy) = noise.tapes();
+                env.step(t);
+                policy.step(t);
+            }
+            let held = size_of::<Option<ScenarioNoise>>() + noise.bytes();
+            let counted = ScenarioNoise::footprint(RESET, STEP, STEP, horizon);
+            assert!(
+                held <= counted,
+                "horizon {horizon}: holds {held}, counted {counted}"
+            );
+            assert!(
+                held > size_of::<ScenarioNoise>(),
+                "the struct is most of a short horizon"
+            );
+        }
+    }
+
     #[test]
     fn the_tape_agrees_with_random_access() {
         let set = ScenarioSet::training(7, 100);

@@ -132,6 +132,18 @@ pub enum LqgError {
         /// The entry.
         value: f64,
     },
+    /// An entry so large that the products the solver forms overflow.
+    #[error(
+        "matrix {matrix}: row {row} holds {value:e}, beyond ±{MAX_ENTRY:e} (products of two such entries overflow)"
+    )]
+    Magnitude {
+        /// The matrix.
+        matrix: &'static str,
+        /// The row holding it.
+        row: usize,
+        /// The entry.
+        value: f64,
+    },
     /// Not as many rows as the other matrices ask for.
     #[error("matrix {matrix} has {found} rows, expected {expected}")]
     WrongRowCount {
@@ -579,6 +591,10 @@ impl Lqg {
     }
 }
 
+/// The largest magnitude an entry may have: the Riccati and Lyapunov equations
+/// multiply entries, and a product of two beyond 10¹⁵⁰ leaves the f64 range.
+const MAX_ENTRY: f64 = 1e150;
+
 /// A matrix from nested lists, with its expected shape checked.
 fn matrix(
     name: &'static str,
@@ -598,6 +614,13 @@ fn matrix(
         }
         if let Some(&value) = row.iter().find(|x| !x.is_finite()) {
             return Err(LqgError::NonFinite {
+                matrix: name,
+                row: i,
+                value,
+            });
+        }
+        if let Some(&value) = row.iter().find(|x| x.abs() > MAX_ENTRY) {
+            return Err(LqgError::Magnitude {
                 matrix: name,
                 row: i,
                 value,

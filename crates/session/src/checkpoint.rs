@@ -11,9 +11,10 @@
 //! | 4 | CRC-32 of the body |
 //!
 //! Loading checks each part in turn, so a truncated, corrupted, hand-edited or foreign
-//! file gets its own one-line error, and then validates what the body holds against
-//! the run being resumed: the same identity (task spec, optimizer settings, start,
-//! budget), the optimizer kind, dimensions and finiteness.
+//! file gets its own one-line error, and then validates what the body holds: every
+//! field of the optimizer's state and of the run state, and, against the run being
+//! resumed, the same identity (task spec, optimizer settings, start, budget), the
+//! optimizer kind and the dimensions.
 
 use std::path::{Path, PathBuf};
 
@@ -178,35 +179,14 @@ impl Checkpoint {
         Ok(checkpoint)
     }
 
-    /// What no run can produce: a best point of another length than the start, a
-    /// non-finite best point, a best value of NaN, more batches than evaluations.
+    /// What no run can produce, field by field: the optimizer's own state
+    /// (dimensions, finiteness, bounded populations and counts, a usable covariance)
+    /// and the run state. After this, resuming cannot panic or allocate beyond the
+    /// bounds of `pegasus_optim::validate`.
     fn state_is_consistent(&self) -> Result<(), String> {
+        self.optimizer.validate().map_err(|e| e.to_string())?;
         let dim = self.optimizer.start().len();
-        let state = &self.state;
-        if !state.best.is_empty() && state.best.len() != dim {
-            return Err(format!(
-                "its best point has {} parameters, its start {dim}",
-                state.best.len()
-            ));
-        }
-        if let Some(x) = state
-            .best
-            .iter()
-            .chain(self.optimizer.start())
-            .find(|x| !x.is_finite())
-        {
-            return Err(format!("it holds the non-finite parameter {x}"));
-        }
-        if state.best_value.is_nan() {
-            return Err("its best value is NaN".into());
-        }
-        if state.iterations > state.evaluations {
-            return Err(format!(
-                "{} batches cannot spend {} evaluations",
-                state.iterations, state.evaluations
-            ));
-        }
-        Ok(())
+        self.state.validate(dim).map_err(|e| e.to_string())
     }
 
     /// Loads the checkpoint at `path` for the run of `identity` whose optimizer is
