@@ -2,6 +2,8 @@
 //! give these files bit for bit) do what the environments issue asks, on held-out
 //! scenarios they never saw.
 
+use pegasus_envs::CRASH_STEP_PENALTY;
+
 use crate::common::{Scratch, fixture, number, run_json};
 
 /// Per held-out scenario: (steps, terminated, final reward).
@@ -42,14 +44,29 @@ fn episodes(env: &str, policy: &str, extra: &[&str]) -> Vec<(u64, bool, f64)> {
 fn the_trained_helicopter_flies_6000_steps_without_a_crash_on_95_of_100_heldout_scenarios() {
     let policy = fixture("policies/helicopter-hover.json");
     let flights = episodes("helicopter-hover", policy.to_str().unwrap(), &[]);
+    // The 6000th step ends every flight and pays 0, crashed or not, as in the 2008
+    // competition's code: a flight that got there flew without a crash.
     let flown = flights
         .iter()
-        .filter(|(steps, crashed, _)| *steps == 6000 && !crashed)
+        .filter(|(steps, ended, _)| *steps == 6000 && *ended)
         .count();
     assert!(flown >= 95, "{flown} of 100 flew all 6000 steps");
-    // A crash costs the worst per-step reward for every step not flown.
-    for (steps, _, last) in flights.into_iter().filter(|(_, crashed, _)| *crashed) {
-        assert_eq!(last, -1748.78 * (6000.0 - (steps as f64 - 1.0)));
+    // A crash costs the worst per-step reward for every step not flown, the crashing
+    // one included among those flown. All-zero gains (no collective) fall out of the
+    // sky within a second, so the penalty is checked even when the policy never crashes.
+    let dir = Scratch::new("heli-zero");
+    let zero = dir.write(
+        "zero.json",
+        &serde_json::json!({
+            "kind": "linear", "input_dim": 12, "output_dim": 4,
+            "weights": vec![vec![0.0; 12]; 4], "bias": vec![0.0; 4],
+        })
+        .to_string(),
+    );
+    let falls = episodes("helicopter-hover", &zero, &[]);
+    for (steps, ended, last) in flights.into_iter().chain(falls).filter(|e| e.0 < 6000) {
+        assert!(ended, "only a crash ends a flight early");
+        assert_eq!(last, -CRASH_STEP_PENALTY * (6000.0 - steps as f64));
     }
 }
 
@@ -114,6 +131,9 @@ fn training_the_helicopter_from_zero_learns_to_hover() {
         &out,
         "--json",
     ]);
-    // A crash within the first 200 steps would cost more than 1748.78 × 5800.
-    assert!(number(&summary, "objective") > -1748.78 * 10.0, "{summary}");
+    // A crash within the first 200 steps would cost at least 1748.78 × 5800.
+    assert!(
+        number(&summary, "objective") > -CRASH_STEP_PENALTY * 10.0,
+        "{summary}"
+    );
 }

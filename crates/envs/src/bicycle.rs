@@ -2,48 +2,80 @@
 //!
 //! Source: Randløv & Alstrøm, "Learning to drive a bicycle using reinforcement
 //! learning and shaping", ICML 1998; the reward shaping is theirs as used by
-//! Lagoudakis & Parr, "Least-squares policy iteration", JMLR 2003.
+//! Lagoudakis & Parr, "Least-squares policy iteration", JMLR 2003. Reference code:
+//! RLLib's `simulation/RandlovBike.h` (GitHub `samindaa/RLLib` at 878dd10, 2016), a
+//! port of Randløv's `bike.c`, with its `Signum` from `include/Mathema.h:400-408`; line
+//! numbers below are of RandlovBike.h.
 //!
-//! | state   | meaning                                              | unit  | bounds        |
-//! |---------|------------------------------------------------------|-------|---------------|
-//! | 0 `ω`   | tilt of the bicycle from vertical                    | rad   | fallen > 12°  |
-//! | 1 `ω̇`   | tilt rate                                            | rad/s |               |
-//! | 2 `θ`   | handlebar angle                                      | rad   | clipped ±80°  |
-//! | 3 `θ̇`   | handlebar angular velocity                           | rad/s |               |
-//! | 4 `x_b` | back tyre position, east                             | m     |               |
-//! | 5 `y_b` | back tyre position, north                            | m     |               |
-//! | 6 `ψ`   | heading, anticlockwise from north                    | rad   | wrapped ±π    |
-//! | 7 `t`   | steps ridden                                         |       |               |
+//! | state   | meaning                                              | unit  | bounds            |
+//! |---------|------------------------------------------------------|-------|-------------------|
+//! | 0 `ω`   | tilt of the bicycle from vertical                    | rad   | fallen > 12°      |
+//! | 1 `ω̇`   | tilt rate                                            | rad/s |                   |
+//! | 2 `θ`   | handlebar angle                                      | rad   | clipped ±1.3963   |
+//! | 3 `θ̇`   | handlebar angular velocity                           | rad/s |                   |
+//! | 4 `x_b` | back tyre position, east                             | m     |                   |
+//! | 5 `y_b` | back tyre position, north                            | m     |                   |
+//! | 6 `ψ`   | heading of the frame, anticlockwise from north       | rad   | in (−π, π]        |
+//! | 7 `t`   | steps ridden                                         |       |                   |
 //!
 //! Observation (5): `ω, ω̇, θ, θ̇` and `ψ_g`, the angle from the heading to the direction
 //! of the goal (wrapped to ±π). Actions (2): the handlebar torque `T ∈ [−2, 2]` N·m and
 //! the rider's displacement of the centre of mass `d ∈ [−0.02, 0.02]` m.
 //!
-//! Dynamics (dt 0.01 s, speed v = 10/3.6 m/s, g = 9.82, d_CM 0.3, c 0.66, h 0.94,
-//! M_c 15, M_d 1.7, M_p 60, r 0.34, l 1.11; `M = M_c + M_p`):
+//! Balance (lines 173-203; dt 0.01 s, speed v = 10/3.6 m/s, g = 9.82, d_CM 0.3, c 0.66,
+//! h 0.94, M_c 15, M_d 1.7, M_p 60, r 0.34, l 1.11; `M = M_c + M_p`):
 //! `φ = ω + atan((d + w)/h)`;
-//! `ω̈ = [M h g sin φ − cos φ (I_dc σ̇ θ̇ + sgn(θ) v² (M_d r (1/r_f + 1/r_b) + M h/r_CM))] / I_bc`;
-//! `θ̈ = (T − I_dv σ̇ ω̇) / I_dl`, with `r_f = l/|sin θ|`, `r_b = l/|tan θ|`,
-//! `r_CM = √((l − c)² + l²/tan²θ)` (all three infinite, their inverses 0, at θ = 0),
-//! `I_bc = (13/3) M_c h² + M_p (h + d_CM)²`, `I_dc = M_d r²`, `I_dv = 1.5 M_d r²`,
-//! `I_dl = 0.5 M_d r²`, `σ̇ = v/r`; Euler steps, `ω̇` and `θ̇` first. Public ports
-//! disagree on `φ` (one computes `atan(d + w)/h`); this file follows the equation
-//! above. The back tyre rolls along the heading, which turns at the rate
-//! `ψ̇ = v tan θ / l` (the turning radius `r_b` of the same model).
+//! `ω̈ = [h M g sin φ − cos φ (I_dc σ̇ θ̇ + sgn(θ) v² (M_d r (1/r_f + 1/r_b) + M h/r_CM))] / I_bc`;
+//! `θ̈ = (T − I_dv ω̇ σ̇) / I_dl`, with `r_f = l/|sin θ|`, `r_b = l/|tan θ|`,
+//! `r_CM = √((l − c)² + l²/tan²θ)` at the step's starting `θ` (all three infinite at
+//! θ = 0), `I_bc = (13/3) M_c h² + M_p (h + d_CM)²`, `I_dc = M_d r²`, `I_dv = 1.5 M_d r²`,
+//! `I_dl = 0.5 M_d r²`, `σ̇ = v/r`, `sgn(0) = 0`; Euler steps, `ω̇` and `θ̇` first, then
+//! `θ` clipped to ±1.3963 rad (the reference's 80°). Public ports disagree on `φ` (one
+//! computes `atan(d + w)/h`); this file follows the equation above, as RLLib does.
 //!
-//! Episode: ends when `|ω| > 12°` (fallen) or the front tyre is within `goal_radius`
-//! (10 m) of the goal, `goal_distance` ahead of the start (default 100 m, reachable in
-//! the 100 s episode; Randløv & Alstrøm's 1 km takes 6 minutes to ride). Reward
-//! (their shaping): −1 on falling, else `(4 − ψ_g²)·0.00004`; on reaching the goal
-//! 0.01 plus the best shaping reward `4·0.00004` for each of the 10 000 − t steps not
-//! ridden. That last term is ours: in their trials the goal also ends the episode,
+//! Position and heading (lines 205-241), bike.c's kinematics: the front tyre, `l`
+//! ahead of the back one along `ψ`, rolls `v·dt` along `ψ + θ + sgn(ψ + θ)·asin(v·dt/2r_f)`;
+//! the back tyre rolls `v·dt` along `ψ + sgn(ψ)·asin(v·dt/2r_b)` (an arcsine of more
+//! than 1 counts as π/2). Both signs are the reference's: the heading's and the sum's,
+//! not the handlebar's. When the tyres end up more than 0.01 m off `l` apart, the back
+//! tyre moves along the frame to make it `l`; then `ψ` is taken from the tyres.
+//!
+//! Episode: ends when `|ω| > π/15` (12°, fallen) or the front tyre is within
+//! `goal_radius` (10 m) of the goal, `goal_distance` ahead of the start (default 100 m,
+//! reachable in the 100 s episode; Randløv & Alstrøm's 1 km takes 6 minutes to ride).
+//! Reward (their shaping): −1 on falling, else `(4 − ψ_g²)·0.00004`; on reaching the
+//! goal 0.01 plus the best shaping reward `4·0.00004` for each of the 10 000 − t steps
+//! not ridden. That last term is ours: in their trials the goal also ends the episode,
 //! and without it a fixed-length episode would pay more for wandering than for
 //! arriving. 10 000 steps (100 s).
+//!
+//! Differences that remain from the reference:
+//! - The state holds the back tyre and `ψ`, and each step rebuilds the front tyre `l`
+//!   ahead. RLLib carries the front tyre and lets the tyres' distance drift up to
+//!   0.01 m from `l` before correcting it (lines 223-230): here each step starts at
+//!   exactly `l`, which can put the front tyre up to 1 cm along the frame from where
+//!   RLLib's would start that step (one step from the same state agrees exactly).
+//! - Straight handlebar: the radii are infinite here, 9 999 999 m in RLLib (line 175),
+//!   which turns each tyre's path by 1.4·10⁻⁹ rad per step.
+//! - Goal and reward: RLLib's goal is 1000 m east (line 74), reached within 10 m plus
+//!   5·10⁻⁸ (`√max(0, d² − r²) < 10⁻³`, lines 109-115 and 258), paying +1 (line 260);
+//!   its shaping factor is 0.00001 (line 77) and its angle to the goal is heading minus
+//!   bearing, taken from the tyres (lines 117-126); here it is bearing minus heading.
+//! - Arithmetic: RLLib keeps the state in 32-bit `float` (lines 56-59); here f64, as in
+//!   the committed transcription `bicycle_randlov.jsonl`, whose 200 next states and
+//!   verdicts this file replays bit for bit (worst error 0).
+//! - Actions: continuous here; RLLib's are 9 discrete pairs from {−2, 0, 2} N·m ×
+//!   {−0.02, 0, 0.02} m (lines 150-151). RLLib starts upright, heading north (lines
+//!   156-167); here the scenario draws a small tilt and a heading.
+//! - Before issue 17, pegasus rolled the back tyre along the old `ψ` and turned `ψ` at
+//!   `v tan θ / l`, as RLPy does; at θ = 1.204 that turns 0.065 rad in a step where
+//!   bike.c turns 0.023, and the positions differed by up to 2 cm a step. That model
+//!   is gone: what Randløv & Alstrøm, and the PEGASUS paper after them, rode is this.
 //!
 //! Noise (drawn from the scenario): reset, 2 uniforms, an initial tilt
 //! `ω₀ ~ U(±initial_tilt)` (0.01 rad) and heading `ψ₀ ~ U(±initial_heading)` (π/4);
 //! step, 1 uniform, the displacement noise `w ~ U(±displacement_noise)` (0.02 m, as
-//! theirs) added to `d`.
+//! theirs, line 152) added to `d`.
 
 use std::f64::consts::PI;
 
@@ -95,12 +127,14 @@ const M_D: f64 = 1.7; // kg, a tyre
 const M_P: f64 = 60.0; // kg, rider
 const R: f64 = 0.34; // m, tyre radius
 const L: f64 = 1.11; // m, distance between the tyres' contacts
-const MAX_HANDLEBAR: f64 = 80.0 * PI / 180.0; // rad
-const FALLEN: f64 = 12.0 * PI / 180.0; // rad
+const MAX_HANDLEBAR: f64 = 1.3963; // rad, the reference's rounding of 80°
+const FALLEN: f64 = PI / 15.0; // rad, 12°
 const MAX_TORQUE: f64 = 2.0; // N·m
 const MAX_DISPLACEMENT: f64 = 0.02; // m
 /// Steps in an episode (100 s).
 pub const EPISODE_STEPS: usize = 10_000;
+/// How far the tyres may drift from `l` apart before the back one is moved, m.
+const LENGTH_SLACK: f64 = 0.01;
 /// Randløv & Alstrøm's shaping: `(4 − ψ_g²)·SHAPING` per step.
 const SHAPING: f64 = 0.00004;
 
@@ -136,6 +170,38 @@ impl Bicycle {
 
 fn wrap(angle: f64) -> f64 {
     (angle + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// The sign of `x`, 0 at 0 (unlike `f64::signum`), as RLLib's `Signum`: a bicycle
+/// heading due north turns neither tyre's path by it.
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Half the angle a tyre's path turns through while it rolls `roll` on a circle of
+/// radius `radius`: `asin(roll/2r)`, or π/2 where that has no arcsine (the reference's
+/// guard; with `r_f ≥ l` and |θ| ≤ 1.3963 no state of an episode reaches it).
+fn half_arc(roll: f64, radius: f64) -> f64 {
+    let x = roll / (2.0 * radius);
+    if x > 1.0 { PI / 2.0 } else { x.asin() }
+}
+
+/// The heading, anticlockwise from north, of the frame from the back tyre to the front
+/// one `(dx, dy)` away, in (−π, π], by the reference's case analysis (lines 232-241).
+fn frame_heading(dx: f64, dy: f64) -> f64 {
+    if dx == 0.0 && dy < 0.0 {
+        PI
+    } else if dy > 0.0 {
+        (-dx / dy).atan()
+    } else {
+        sign(-dx) * (PI / 2.0) - (dy / -dx).atan()
+    }
 }
 
 /// The front tyre's contact: `l` ahead of the back one along the heading.
@@ -201,34 +267,39 @@ impl Simulator for Bicycle {
         let i_dl = 0.5 * M_D * R * R;
         let sigma_dot = SPEED / R;
 
-        // Inverse radii: the front tyre's, the back tyre's, the centre of mass's; all
-        // zero when riding straight, so sgn(θ) needs no special case.
-        let (inv_rf, inv_rb, inv_rcm) = if theta == 0.0 {
-            (0.0, 0.0, 0.0)
-        } else {
-            let tan = theta.tan();
-            let r_cm = ((L - C) * (L - C) + L * L / (tan * tan)).sqrt();
-            (theta.sin().abs() / L, tan.abs() / L, 1.0 / r_cm)
-        };
+        // The radii of the front tyre's, the back tyre's and the centre of mass's paths
+        // at the starting θ; all infinite when riding straight, their inverses 0.
+        let r_f = L / theta.sin().abs();
+        let r_b = L / theta.tan().abs();
+        let r_cm = ((L - C) * (L - C) + L * L / (theta.tan() * theta.tan())).sqrt();
         let phi = omega + ((displacement + w) / H).atan();
-        let omega_dot_dot = (m * H * G * phi.sin()
+        let omega_dot_dot = (H * m * G * phi.sin()
             - phi.cos()
                 * (i_dc * sigma_dot * theta_dot
-                    + theta.signum()
+                    + sign(theta)
                         * SPEED
                         * SPEED
-                        * (M_D * R * (inv_rf + inv_rb) + m * H * inv_rcm)))
+                        * (M_D * R * (1.0 / r_f + 1.0 / r_b) + m * H / r_cm)))
             / i_bc;
-        let theta_dot_dot = (torque - i_dv * sigma_dot * omega_dot) / i_dl;
+        let theta_dot_dot = (torque - i_dv * omega_dot * sigma_dot) / i_dl;
 
         let omega_dot = omega_dot + omega_dot_dot * DT;
         let omega = omega + omega_dot * DT;
         let theta_dot = theta_dot + theta_dot_dot * DT;
         let theta = (theta + theta_dot * DT).clamp(-MAX_HANDLEBAR, MAX_HANDLEBAR);
 
-        let x_b = x_b - SPEED * DT * psi.sin();
-        let y_b = y_b + SPEED * DT * psi.cos();
-        let psi = wrap(psi + SPEED * DT * theta.tan() / L);
+        let roll = SPEED * DT; // m per step, each tyre
+        let (x_f, y_f) = front_tyre(state);
+        let heading = psi + theta + sign(psi + theta) * half_arc(roll, r_f);
+        let (x_f, y_f) = (x_f + roll * -heading.sin(), y_f + roll * heading.cos());
+        let heading = psi + sign(psi) * half_arc(roll, r_b);
+        let (mut x_b, mut y_b) = (x_b + roll * -heading.sin(), y_b + roll * heading.cos());
+        let length = ((x_f - x_b) * (x_f - x_b) + (y_f - y_b) * (y_f - y_b)).sqrt();
+        if (length - L).abs() > LENGTH_SLACK {
+            x_b += (x_b - x_f) * (L - length) / length;
+            y_b += (y_b - y_f) * (L - length) / length;
+        }
+        let psi = frame_heading(x_f - x_b, y_f - y_b);
         let ridden = ridden + 1.0;
         state.copy_from_slice(&[omega, omega_dot, theta, theta_dot, x_b, y_b, psi, ridden]);
 
@@ -305,10 +376,48 @@ mod tests {
     }
 
     #[test]
-    fn the_handlebar_stops_at_80_degrees() {
+    fn the_handlebar_stops_at_the_references_80_degrees() {
         let bike = Bicycle::new(BicycleConfig::default()).unwrap();
         let mut state = [0.0, 0.0, 1.39, 10.0, 0.0, 0.0, 0.0, 0.0];
         bike.step(&mut state, &[2.0, 0.0], &[0.5]);
-        assert_eq!(state[2], MAX_HANDLEBAR);
+        assert_eq!(state[2], 1.3963);
+    }
+
+    /// The change of heading in one step from `psi` with the handlebar held at `theta`.
+    fn turn(psi: f64, theta: f64) -> f64 {
+        let bike = Bicycle::new(BicycleConfig::default()).unwrap();
+        let mut state = [0.0, 0.0, theta, 0.0, 0.0, 0.0, psi, 0.0];
+        bike.step(&mut state, &[0.0, 0.0], &[0.5]);
+        assert_eq!(state[2], theta, "no torque, no tilt: the handlebar stays");
+        state[6] - psi
+    }
+
+    #[test]
+    fn the_frame_turns_as_its_tyres_roll_not_at_v_tan_theta_over_l() {
+        // The front tyre rolls along ψ + θ and drags the frame round: 0.023 rad at
+        // θ = 1.204, where ψ̇ = v tan θ / l would turn it by 0.065.
+        let turned = turn(0.1, 1.204);
+        assert!((turned - 0.02302).abs() < 1e-5, "{turned}");
+        assert!((SPEED * DT * 1.204f64.tan() / L - 0.065).abs() < 1e-3);
+        // The arcsine terms take the signs of ψ + θ and of ψ, as in bike.c: heading
+        // east of north or west of it turns a left-steered bicycle by different amounts.
+        assert!((turn(-0.1, 1.204) - 0.02468).abs() < 1e-5);
+        assert!((turn(0.0, 1.204) - 0.02385).abs() < 1e-5);
+    }
+
+    #[test]
+    fn riding_in_circles_keeps_the_heading_within_a_half_turn_either_way() {
+        let bike = Bicycle::new(BicycleConfig {
+            goal_distance: 1e6,
+            ..BicycleConfig::default()
+        })
+        .unwrap();
+        let mut state = [0.0, 0.0, 1.2, 0.0, 0.0, 0.0, 3.0, 0.0];
+        for _ in 0..2000 {
+            bike.step(&mut state, &[0.0, 0.0], &[0.5]);
+            assert!(state[6].abs() <= PI, "{state:?}");
+            // Hold it upright and steered: only the kinematics run.
+            state[..4].copy_from_slice(&[0.0, 0.0, 1.2, 0.0]);
+        }
     }
 }

@@ -3,11 +3,16 @@
 //! Source: the RL-Competition 2008 helicopter hovering domain, whose model is Abbeel,
 //! Ganapathi & Ng's XCell Tempest fit ("Learning vehicular dynamics, with application
 //! to modeling helicopters", NeurIPS 2005); the task follows Ng et al., "Autonomous
-//! inverted helicopter flight via reinforcement learning" (ISER 2004).
+//! inverted helicopter flight via reinforcement learning" (ISER 2004). Reference code:
+//! RL-Library's Java port of the competition code, `HelicopterState.java`,
+//! `Helicopter.java`, `HeliVector.java` and `Quaternion.java` in
+//! `projects/environments/helicopter/src/org/rlcommunity/environments/helicopter/`
+//! (read from the GitHub mirror `yimingpeng/rl-library`, HelicopterState.java as of
+//! its 2008 commit 357f72f); line numbers below are of those files.
 //!
 //! | state     | meaning                                         | unit  |
 //! |-----------|-------------------------------------------------|-------|
-//! | `0..3`    | position `x, y, z`, world frame (z down)        | m     |
+//! | `0..3`    | position `x, y, z`, world frame (north, east, down) | m |
 //! | `3..6`    | velocity, world frame                           | m/s   |
 //! | `6..9`    | angular rates `p, q, r`, body frame             | rad/s |
 //! | `9..13`   | orientation quaternion `qx, qy, qz, qw`         |       |
@@ -17,24 +22,52 @@
 //!
 //! Observation (12): body-frame velocity, position error (the target is the origin)
 //! in the body frame, angular rates, `qx, qy, qz`, each clipped to its limit (5 m/s,
-//! 20 m, 4·3.1415 rad/s, 1). Actions (4): roll cyclic, pitch cyclic, tail rotor,
-//! collective, each clipped to [−1, 1].
+//! 20 m, 4·3.1415 rad/s, 1; HelicopterState.java:135-173). Actions (4): roll cyclic,
+//! pitch cyclic, tail rotor, collective, each clipped to [−1, 1].
 //!
-//! Dynamics, 10 explicit Euler substeps of 0.01 s per agent step (10 Hz): body
-//! acceleration `[−0.18(u + wᵤ), −0.43(v + wᵥ) − 0.54, −0.49w − 42.15a₃] + [n₀, n₁, n₂]`
-//! (`wᵤ, wᵥ` the wind in the body frame), rotated to the world frame plus gravity
-//! 9.81 down; `ṗ = −12.78p + 33.04a₀ + n₃`, `q̇ = −10.12q − 33.32a₁ + n₄`,
-//! `ṙ = −8.16r + 70.54a₂ + n₅`; orientation `q ← q ⊗ quat(ω·dt)`. Every derivative of a
-//! substep is taken at the substep's start.
+//! Dynamics (HelicopterState.java:175-266): each agent step (10 Hz) first advances the
+//! disturbance, then runs 10 explicit Euler substeps of 0.01 s, each in the reference's
+//! order: the position moves by the old velocity; the velocity by the body acceleration
+//! `[−0.18(u + wᵤ), −0.43(v + wᵥ) − 0.54, −0.49w − 42.15a₃] + [n₀, n₁, n₂]` (`u, v, w` the
+//! velocity and `wᵤ, wᵥ` the wind in the body frame) turned to the world frame, plus
+//! gravity 9.81 down; the orientation by `q ← q ⊗ quat(ω·dt)` with the old rates; the
+//! rates by `ṗ = −12.78p + 33.04a₀ + n₃`, `q̇ = −10.12q − 33.32a₁ + n₄`,
+//! `ṙ = −8.16r + 70.54a₂ + n₅`. The turn `quat(φ)` of a rotation vector `φ` is
+//! `(sin(|φ|/2)·φ/|φ|, cos(|φ|/2))`, or `(φ/2, √(1 − |φ/2|²))` below 10⁻⁴ rad
+//! (HeliVector.java:20-33). A vector turns to the world frame as `q ⊗ (v, 0) ⊗ q̄` and
+//! to the body frame by `q̄` (HeliVector.java:35-41, Quaternion.java:38-43), multiplied
+//! in that order. The quaternion is never renormalized, as in the reference.
 //!
-//! Reward per agent step, on the state after it: `−(‖velocity‖² + ‖position‖² +
-//! ‖ω‖² + qx² + qy² + qz²)` (world frame), never positive. A crash — `|qw| < cos 15°` or
-//! any observation beyond its limit — ends the episode with the reward
-//! `−1748.78 × (6000 − t)`, `t` the steps completed before the crashing one: the worst
-//! per-step reward for every step not flown. 6000 steps (10 minutes).
+//! Crash (HelicopterState.java:252-264): after *every* substep, the flight has crashed
+//! once a world-frame position `|x|, |y|, |z|` exceeds 20 m, a world-frame velocity
+//! component 5 m/s, a rate 4·3.1415 rad/s, or `|qw|` falls below cos 15°. The step's
+//! remaining substeps still run, as the reference's latched `env_terminal` lets them.
 //!
-//! Quirks of the Java original: it tests the `y` position limit twice and never `z`;
-//! here `x`, `y` and `z` are all tested.
+//! Reward (Helicopter.java:97-108 and 144-169): the step counter `t` counts this step.
+//! A step that crashed, or the 6000th, ends the episode with `−C·(6000 − t)`, so the
+//! 6000th step pays 0; `C = 3·20² + 3·(4·3.1415)² + 3·5² + (1 − cos²15°) = 1748.78006`,
+//! the worst reward of one step. Any other step pays, on the state after it,
+//! `−(‖velocity‖² + ‖position‖² + ‖ω‖² + qx² + qy² + qz²)` (world frame), never positive.
+//!
+//! Differences that remain from the reference:
+//! - `z` is tested: HelicopterState.java:253-254 test `|y|` twice and `|z|` never.
+//! - A component that is not a number counts as a crash; the reference's comparisons
+//!   are false for NaN (HelicopterState.java:252-261), so it would fly on.
+//! - Rounding: the turn's vector part is rounded as `(sin(|φ|/2)·φᵢ)/|φ|` where
+//!   HeliVector.java:27-29 computes `sin(|φ|/2)·(φᵢ/|φ|)`, and the reward adds the three
+//!   squared norms where Helicopter.java:147-158 subtracts the twelve squares one by
+//!   one. Both as the committed transcription, `helicopter_hover_2008.jsonl`, which this
+//!   file replays bit for bit (worst error 0 in its 300 states, rewards and verdicts);
+//!   the Java's order differs from it by at most 1.8·10⁻¹³ relative (on a quaternion
+//!   component of 5·10⁻⁶) and 3.5·10⁻¹⁶ in the reward.
+//! - Noise comes from the scenario, not from `java.util.Random`'s Box–Muller
+//!   (HelicopterState.java:119-123, 188-190), and its weight is `0.2` where the
+//!   reference's `1 − 0.8` is one ulp less.
+//! - Wind: drawn per scenario, `U(±wind_max)` per axis; the reference takes it as two
+//!   parameters in [−1, 1] times 5 m/s (Helicopter.java:65-82).
+//! - The state carries the steps flown (state 21) but no terminal flag: a rollout
+//!   stops at the first terminated step. Past 6000 steps a step still ends the
+//!   episode, with reward 0 (the reference never gets there).
 //!
 //! Noise (drawn from the scenario):
 //! - reset: 2 uniforms, the wind north and east, each `U(−wind_max, wind_max)` (5 m/s,
@@ -42,7 +75,9 @@
 //! - step: 6 normals `εᵢ`, once per agent step `nᵢ ← 0.8nᵢ + 0.2·2.0·σᵢ·noise_scale·εᵢ`
 //!   with `σ = (0.1941, 0.2975, 0.6058, 0.1508, 0.2492, 0.0734)`.
 
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::f64::consts::PI;
+
+use nalgebra::{Quaternion, Vector3};
 use pegasus_core::{ActionSpace, Draws, InputError, Simulator, Transition, validate_state_numbers};
 use serde::Deserialize;
 
@@ -71,10 +106,12 @@ pub struct Helicopter {
     config: HelicopterConfig,
 }
 
-/// Agent steps in an episode.
+/// Agent steps in an episode; the last one ends it.
 pub const EPISODE_STEPS: usize = 6000;
-/// The worst reward of one step, charged for every step not flown after a crash.
-pub const CRASH_STEP_PENALTY: f64 = 1748.78;
+/// The worst reward of one step, charged for every step not flown after a crash:
+/// `3·20² + 3·(4·3.1415)² + 3·5² + (1 − cos²15°)` as Helicopter.java:160-163 rounds it
+/// (a unit test derives it).
+pub const CRASH_STEP_PENALTY: f64 = 1748.7800552981078;
 
 const SUBSTEPS: usize = 10;
 const DT: f64 = 0.01; // s per substep
@@ -84,8 +121,16 @@ const MAX_POSITION: f64 = 20.0; // m
 #[allow(clippy::approx_constant)] // the original's own rounding of π
 const MAX_ANGULAR_RATE: f64 = 4.0 * 3.1415; // rad/s
 const MAX_QUATERNION: f64 = 1.0;
+/// Below this rotation angle the turn is `(φ/2, √(1 − |φ/2|²))`, rad.
+const SMALL_TURN: f64 = 1e-4;
 const NOISE_STD: [f64; 6] = [0.1941, 0.2975, 0.6058, 0.1508, 0.2492, 0.0734];
 const NOISE_MEMORY: f64 = 0.8;
+
+/// The smallest `|qw|` that has not crashed: tilted (or yawed) by less than 30°.
+fn min_qw() -> f64 {
+    // As HelicopterState.java:62 rounds it.
+    (15.0 * PI / 180.0).cos()
+}
 
 impl Helicopter {
     /// The task with the given wind and noise.
@@ -101,7 +146,7 @@ struct Flight {
     position: Vector3<f64>,
     velocity: Vector3<f64>,
     rates: Vector3<f64>,
-    orientation: UnitQuaternion<f64>,
+    orientation: Quaternion<f64>,
     disturbance: [f64; 6],
     wind: Vector3<f64>,
     steps: f64,
@@ -111,14 +156,52 @@ fn vector(s: &[f64]) -> Vector3<f64> {
     Vector3::new(s[0], s[1], s[2])
 }
 
+/// `x² + y² + z²`, summed in that order (the fixture's bits depend on it).
+fn squared(v: &Vector3<f64>) -> f64 {
+    v.x * v.x + v.y * v.y + v.z * v.z
+}
+
+/// `v` turned by `q`: the vector part of `(q ⊗ (v, 0)) ⊗ q̄`, multiplied in the
+/// reference's order rather than through a rotation matrix, for its bits.
+fn rotate(q: &Quaternion<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    (q * Quaternion::from_imag(*v) * q.conjugate()).imag()
+}
+
+/// `v` (world frame) expressed in the frame that `q` turns to: turned by `q̄`.
+fn in_frame(q: &Quaternion<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    rotate(&q.conjugate(), v)
+}
+
+/// The quaternion that turns by the rotation vector `phi` (axis times angle).
+fn turn(phi: &Vector3<f64>) -> Quaternion<f64> {
+    let angle = squared(phi).sqrt();
+    if angle < SMALL_TURN {
+        // sin x ≈ x; this also keeps 0/0 out.
+        let half = phi / 2.0;
+        Quaternion::new((1.0 - squared(&half)).sqrt(), half.x, half.y, half.z)
+    } else {
+        let s = (angle / 2.0).sin();
+        Quaternion::new(
+            (angle / 2.0).cos(),
+            s * phi.x / angle,
+            s * phi.y / angle,
+            s * phi.z / angle,
+        )
+    }
+}
+
+/// Whether `v` has a component beyond `limit` (or not a number).
+fn beyond(v: &Vector3<f64>, limit: f64) -> bool {
+    v.iter().any(|x| x.is_nan() || x.abs() > limit)
+}
+
 impl Flight {
     fn read(state: &[f64]) -> Flight {
-        let q = Quaternion::new(state[12], state[9], state[10], state[11]);
         Flight {
             position: vector(&state[0..3]),
             velocity: vector(&state[3..6]),
             rates: vector(&state[6..9]),
-            orientation: UnitQuaternion::new_unchecked(q),
+            orientation: Quaternion::new(state[12], state[9], state[10], state[11]),
             disturbance: std::array::from_fn(|i| state[13 + i]),
             wind: Vector3::new(state[19], state[20], 0.0),
             steps: state[21],
@@ -129,7 +212,7 @@ impl Flight {
         state[0..3].copy_from_slice(self.position.as_slice());
         state[3..6].copy_from_slice(self.velocity.as_slice());
         state[6..9].copy_from_slice(self.rates.as_slice());
-        let q = self.orientation.quaternion();
+        let q = &self.orientation;
         state[9..13].copy_from_slice(&[q.i, q.j, q.k, q.w]);
         state[13..19].copy_from_slice(&self.disturbance);
         state[19] = self.wind.x;
@@ -140,10 +223,9 @@ impl Flight {
     /// The observation before clipping: body velocity, body position error, rates,
     /// the quaternion's vector part.
     fn sensed(&self) -> [f64; 12] {
-        let to_body = self.orientation.inverse();
-        let velocity = to_body * self.velocity;
-        let error = to_body * self.position;
-        let q = self.orientation.quaternion();
+        let velocity = in_frame(&self.orientation, &self.velocity);
+        let error = in_frame(&self.orientation, &self.position);
+        let q = &self.orientation;
         [
             velocity.x,
             velocity.y,
@@ -160,39 +242,42 @@ impl Flight {
         ]
     }
 
+    /// The reference's crash test, on the world-frame state (with `z` for its second
+    /// `y`), taken after every substep.
     fn crashed(&self) -> bool {
-        let limits = [MAX_VELOCITY, MAX_POSITION, MAX_ANGULAR_RATE, MAX_QUATERNION];
-        let beyond = self
-            .sensed()
-            .iter()
-            .enumerate()
-            .any(|(i, x)| x.is_nan() || x.abs() > limits[i / 3]);
-        let qw = self.orientation.quaternion().w;
-        beyond || qw.is_nan() || qw.abs() < 15f64.to_radians().cos()
+        beyond(&self.position, MAX_POSITION)
+            || beyond(&self.velocity, MAX_VELOCITY)
+            || beyond(&self.rates, MAX_ANGULAR_RATE)
+            || self.orientation.w.is_nan()
+            || self.orientation.w.abs() < min_qw()
     }
 
-    /// One Euler substep under the clipped action `a`.
+    /// One Euler substep under the clipped action `a`, each part from the values the
+    /// parts before it left, in the reference's order.
     fn substep(&mut self, a: &[f64; 4]) {
         let n = &self.disturbance;
-        let to_body = self.orientation.inverse();
-        let body_velocity = to_body * self.velocity;
-        let body_wind = to_body * self.wind;
+        self.position += self.velocity * DT;
+
+        let body_velocity = in_frame(&self.orientation, &self.velocity);
+        let body_wind = in_frame(&self.orientation, &self.wind);
         let body_acceleration = Vector3::new(
             -0.18 * (body_velocity.x + body_wind.x) + n[0],
             -0.43 * (body_velocity.y + body_wind.y) - 0.54 + n[1],
             -0.49 * body_velocity.z - 42.15 * a[3] + n[2],
         );
-        let acceleration = self.orientation * body_acceleration + Vector3::new(0.0, 0.0, GRAVITY);
+        let acceleration = rotate(&self.orientation, &body_acceleration);
+        self.velocity.x += DT * acceleration.x;
+        self.velocity.y += DT * acceleration.y;
+        self.velocity.z += DT * (acceleration.z + GRAVITY);
+
+        self.orientation *= turn(&(self.rates * DT));
+
         let p = &self.rates;
         let angular_acceleration = Vector3::new(
             -12.78 * p.x + 33.04 * a[0] + n[3],
             -10.12 * p.y - 33.32 * a[1] + n[4],
             -8.16 * p.z + 70.54 * a[2] + n[5],
         );
-        self.position += self.velocity * DT;
-        self.velocity += acceleration * DT;
-        let turn = UnitQuaternion::from_scaled_axis(self.rates * DT);
-        self.orientation = UnitQuaternion::new_normalize((self.orientation * turn).into_inner());
         self.rates += angular_acceleration * DT;
     }
 }
@@ -268,19 +353,21 @@ impl Simulator for Helicopter {
             *n = NOISE_MEMORY * *n + 0.2 * 2.0 * NOISE_STD[i] * scale * noise[i];
         }
         let a: [f64; 4] = std::array::from_fn(|i| action[i].clamp(-1.0, 1.0));
+        let mut crashed = false;
         for _ in 0..SUBSTEPS {
             flight.substep(&a);
+            crashed |= flight.crashed();
         }
-        let completed_before = flight.steps;
         flight.steps += 1.0;
-        let crashed = flight.crashed();
-        let reward = if crashed {
-            -CRASH_STEP_PENALTY * (EPISODE_STEPS as f64 - completed_before)
+        let steps_left = EPISODE_STEPS as f64 - flight.steps;
+        let ended = crashed || steps_left <= 0.0;
+        let reward = if ended {
+            -CRASH_STEP_PENALTY * steps_left.max(0.0)
         } else {
-            let q = flight.orientation.quaternion();
-            -(flight.velocity.norm_squared()
-                + flight.position.norm_squared()
-                + flight.rates.norm_squared()
+            let q = &flight.orientation;
+            -(squared(&flight.velocity)
+                + squared(&flight.position)
+                + squared(&flight.rates)
                 + q.i * q.i
                 + q.j * q.j
                 + q.k * q.k)
@@ -288,7 +375,7 @@ impl Simulator for Helicopter {
         flight.write(state);
         Transition {
             reward,
-            terminated: crashed,
+            terminated: ended,
         }
     }
 }
@@ -303,13 +390,33 @@ mod tests {
         state
     }
 
+    /// The collective that cancels gravity: 42.15 a₃ = 9.81.
+    const TRIM: [f64; 4] = [0.0, 0.0, 0.0, GRAVITY / 42.15];
+
+    /// A level state yawed by `yaw` rad, moving at `velocity` (world frame).
+    fn yawed(yaw: f64, velocity: [f64; 3]) -> Vec<f64> {
+        let mut state = hover_state();
+        state[3..6].copy_from_slice(&velocity);
+        state[11] = (yaw / 2.0).sin();
+        state[12] = (yaw / 2.0).cos();
+        state
+    }
+
+    #[test]
+    fn the_crash_penalty_is_the_worst_reward_of_one_step() {
+        let worst = -3.0 * MAX_POSITION * MAX_POSITION
+            + -3.0 * MAX_ANGULAR_RATE * MAX_ANGULAR_RATE
+            + -3.0 * MAX_VELOCITY * MAX_VELOCITY
+            - (1.0 - min_qw() * min_qw());
+        assert_eq!(CRASH_STEP_PENALTY, -worst);
+        assert_eq!(format!("{CRASH_STEP_PENALTY:.5}"), "1748.78006");
+    }
+
     #[test]
     fn rewards_are_never_positive_and_hovering_is_nearly_free() {
         let heli = Helicopter::new(HelicopterConfig::default()).unwrap();
         let mut state = hover_state();
-        // The collective that cancels gravity: 42.15 a₃ = 9.81.
-        let trim = [0.0, 0.0, 0.0, GRAVITY / 42.15];
-        let t = heli.step(&mut state, &trim, &[0.0; 6]);
+        let t = heli.step(&mut state, &TRIM, &[0.0; 6]);
         assert!(!t.terminated);
         assert!(t.reward <= 0.0 && t.reward > -0.01, "{}", t.reward);
         for _ in 0..20 {
@@ -319,24 +426,80 @@ mod tests {
     }
 
     #[test]
-    fn a_crash_costs_the_worst_reward_for_every_step_not_flown() {
+    fn a_crash_costs_the_worst_reward_for_every_step_not_flown_after_it() {
         let heli = Helicopter::new(HelicopterConfig::default()).unwrap();
         let mut state = hover_state();
-        state[21] = 100.0; // 100 steps already flown
+        state[21] = 100.0; // 100 steps already flown; this is the 101st
         state[2] = 19.99; // almost at the limit, and falling with no collective
         state[5] = 4.0;
         let t = heli.step(&mut state, &[0.0; 4], &[0.0; 6]);
         assert!(t.terminated);
-        assert_eq!(t.reward, -1748.78 * (6000.0 - 100.0));
+        assert_eq!(t.reward, -CRASH_STEP_PENALTY * (6000.0 - 101.0));
         assert_eq!(state[21], 101.0);
 
         // Tilted past 30° (|qw| < cos 15°): a crash at the very first step.
         let mut tilted = hover_state();
-        let q = UnitQuaternion::from_euler_angles(0.6, 0.0, 0.0);
-        tilted[9..13].copy_from_slice(&[q.i, q.j, q.k, q.w]);
-        let t = heli.step(&mut tilted, &[0.0, 0.0, 0.0, 0.2327], &[0.0; 6]);
+        let (s, c) = (0.3f64.sin(), 0.3f64.cos()); // a roll of 0.6 rad
+        tilted[9..13].copy_from_slice(&[s, 0.0, 0.0, c]);
+        let t = heli.step(&mut tilted, &TRIM, &[0.0; 6]);
         assert!(t.terminated);
-        assert_eq!(t.reward, -1748.78 * 6000.0);
+        assert_eq!(t.reward, -CRASH_STEP_PENALTY * 5999.0);
+    }
+
+    #[test]
+    fn the_6000th_step_ends_the_flight_and_pays_nothing() {
+        let heli = Helicopter::new(HelicopterConfig::default()).unwrap();
+        let mut state = hover_state();
+        state[21] = 5998.0;
+        let t = heli.step(&mut state, &TRIM, &[0.0; 6]);
+        assert!(!t.terminated && t.reward < 0.0);
+        let t = heli.step(&mut state, &TRIM, &[0.0; 6]);
+        assert!(t.terminated);
+        assert_eq!(t.reward, 0.0);
+        assert_eq!(state[21], 6000.0);
+    }
+
+    #[test]
+    fn the_limits_are_on_the_world_frame_state() {
+        let heli = Helicopter::new(HelicopterConfig::default()).unwrap();
+        let yaw = 29f64.to_radians();
+        // 5.3 m/s north: beyond the limit, though in the yawed body frame each
+        // component is below it.
+        let mut state = yawed(yaw, [5.3, 0.0, 0.0]);
+        let body = Flight::read(&state).sensed();
+        assert!(body[0].abs() < 5.0 && body[1].abs() < 5.0, "{body:?}");
+        assert!(heli.step(&mut state, &TRIM, &[0.0; 6]).terminated);
+        // (4.6, 2.6) m/s: within the limits, though its body-frame u is 5.3.
+        let mut state = yawed(yaw, [4.6, 2.6, 0.0]);
+        assert!(Flight::read(&state).sensed()[0] > 5.0);
+        assert!(!heli.step(&mut state, &TRIM, &[0.0; 6]).terminated);
+    }
+
+    #[test]
+    fn the_limits_are_tested_after_every_substep() {
+        let heli = Helicopter::new(HelicopterConfig::default()).unwrap();
+        // 5.05 m/s north: the first substep leaves it above 5, the drag brings it
+        // below by the end of the step; a crash all the same.
+        let mut state = yawed(0.0, [5.05, 0.0, 0.0]);
+        assert!(heli.step(&mut state, &TRIM, &[0.0; 6]).terminated);
+        assert!(state[3] < 5.0, "{}", state[3]);
+    }
+
+    #[test]
+    fn the_z_limit_is_tested_unlike_the_original() {
+        let heli = Helicopter::new(HelicopterConfig::default()).unwrap();
+        let mut state = hover_state();
+        state[2] = 20.5;
+        assert!(heli.step(&mut state, &TRIM, &[0.0; 6]).terminated);
+    }
+
+    #[test]
+    fn a_turn_is_a_unit_quaternion_on_both_sides_of_the_small_angle_branch() {
+        for angle in [0.0, 0.5e-4, 2e-4, 0.3] {
+            let q = turn(&Vector3::new(angle * 0.6, 0.0, angle * 0.8));
+            assert!((q.norm() - 1.0).abs() < 1e-15, "{angle}: {q:?}");
+            assert!((q.w - (angle / 2.0).cos()).abs() < 1e-12, "{angle}: {q:?}");
+        }
     }
 
     #[test]
@@ -366,17 +529,6 @@ mod tests {
         assert_eq!(
             heli.validate_state(&state).unwrap_err().to_string(),
             "the norm of the orientation quaternion (state 9..13) is 2, not 1"
-        );
-    }
-
-    #[test]
-    fn the_z_limit_is_tested_unlike_the_original() {
-        let heli = Helicopter::new(HelicopterConfig::default()).unwrap();
-        let mut state = hover_state();
-        state[2] = 20.5;
-        assert!(
-            heli.step(&mut state, &[0.0, 0.0, 0.0, 0.2327], &[0.0; 6])
-                .terminated
         );
     }
 }
