@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Fault soak: trains on the farm for at most $LIMIT seconds (default 300) while workers
-# are SIGKILLed, SIGSTOPped and SIGCONTed at random and the coordinator is Ctrl-Z'd
-# (SIGSTOP, then SIGCONT), fills the run's disk once, frees it and resumes, and resumes
-# after anything else that ends a run early. At the end the policy must equal an
-# undisturbed run's, bit for bit, and nothing may be left in /dev/shm or the run roots.
+# Fault soak: trains on the farm while, for $LIMIT seconds (default 300), workers are
+# SIGKILLed, SIGSTOPped and SIGCONTed at random and the coordinator is Ctrl-Z'd
+# (SIGSTOP, then SIGCONT); the run's disk fills up once and is freed; a run that ends
+# early is resumed. After the faults stop, the run is resumed to its end. The policy
+# must equal an undisturbed run's, bit for bit, and nothing may be left in /dev/shm or
+# the run roots.
 # Needs root (it mounts a small tmpfs). Usage: benches/soak.sh [path/to/pegasus]
 set -u
 P=${1:-target/release/pegasus}
@@ -11,16 +12,16 @@ LIMIT=${LIMIT:-300}
 work=$(mktemp -d)
 disk="$work/disk"
 ARGS=(train --env pendulum --optimizer cmaes --scenarios 3000 --seed 21 --horizon 200
-      --budget 1200 --heldout-scenarios 100 --backend farm --workers 2 --stall-timeout 1)
+      --budget 10000 --heldout-scenarios 100 --backend farm --workers 2 --stall-timeout 1)
 
 "$P" "${ARGS[@]}" --out "$work/whole" --json > /dev/null || { echo "undisturbed run failed"; exit 1; }
-mkdir -p "$disk" && mount -t tmpfs -o size=160k tmpfs "$disk" || { echo "cannot mount a tmpfs"; exit 1; }
+mkdir -p "$disk" && mount -t tmpfs -o size=512k tmpfs "$disk" || { echo "cannot mount a tmpfs"; exit 1; }
 trap 'umount "$disk" 2>/dev/null; rm -rf "$work"' EXIT
-head -c $((112 * 1024)) /dev/zero > "$disk/filler"   # the run fills the rest after ~100 batches
+head -c $((480 * 1024)) /dev/zero > "$disk/filler"   # the run fills the rest after ~80 batches
 
 declare -A injected=([worker_kill]=0 [worker_stop]=0 [coordinator_ctrl_z]=0 [disk_full]=0)
 runs=0; early_ends=0; start=$SECONDS; coordinators=()
-while (( SECONDS - start < LIMIT )); do
+while (( runs < 100 )); do
   resume=(); [ -f "$disk/run/checkpoint.bin" ] && resume=(--resume)
   "$P" "${ARGS[@]}" --out "$disk/run" "${resume[@]}" --json > "$work/out.json" 2> "$work/err" &
   coordinator=$!; coordinators+=("$coordinator"); runs=$((runs + 1))
