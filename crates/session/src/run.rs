@@ -262,7 +262,6 @@ pub fn optimize(
             if let Some(dir) = run_dir.as_deref_mut() {
                 let faulted = *faults.borrow().0;
                 dir.record(&line, optimizer, state, faulted)?;
-                crate::signals::check()?;
                 if dir.progress {
                     tell_user(format_args!(
                         "batch {:>4}  evaluations {:>7}  best {:<24}  {}",
@@ -285,11 +284,11 @@ pub fn optimize(
         Stop::Budget => "evaluation budget reached".to_string(),
         Stop::Converged(reason) => reason,
     };
-    if let Some(dir) = run_dir {
-        dir.save(&optimizer, &state, faulted, Some(stop.clone()))?;
-    }
     if state.iterations == 0 {
         return Err(SessionError::BudgetTooSmall { budget });
+    }
+    if let Some(dir) = run_dir {
+        dir.save(&optimizer, &state, faulted, Some(stop.clone()))?;
     }
     if !state.best_value.is_finite()
         && let Some(fault) = first_fault

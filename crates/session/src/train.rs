@@ -208,6 +208,12 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                 training.seed,
             )?;
             let first_batch = optimizer.clone().ask().len();
+            let reserve = usize::from(optimizer.recommendation().is_some());
+            if first_batch + reserve > config.budget {
+                return Err(SessionError::BudgetTooSmall {
+                    budget: config.budget,
+                });
+            }
             check_table_fits(
                 first_batch,
                 training.count,
