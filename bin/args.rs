@@ -139,11 +139,12 @@ pub struct EvalArgs {
     #[arg(long)]
     pub heldout: bool,
     /// Include every scenario's payoff in the JSON output.
-    #[arg(long)]
+    #[arg(long, requires = "json")]
     pub payoffs: bool,
     /// Include every scenario's episode in the JSON output: its steps, whether the
-    /// simulator ended it (a crash, a fall, a goal) and its last reward.
-    #[arg(long)]
+    /// simulator ended it (a crash, a fall, a goal, the helicopter's 6000th step) and
+    /// its last reward.
+    #[arg(long, requires = "json")]
     pub episodes: bool,
     /// Print one JSON object.
     #[arg(long)]

@@ -1,28 +1,19 @@
 //! One function per command: the built config in, a library call, its report out
 //! (`Display` for people, JSON with `--json`).
 
-use std::io::Write;
-
 use anyhow::{Context, Result};
 use pegasus_core::{PolicyKind, ScenarioSet, Split};
 use pegasus_farm::WorkerOptions;
 use pegasus_session::{BenchConfig, TrainConfig};
 
 use crate::args::{
-    BenchArgs, CompareArgs, EnvArgs, EvalArgs, FarmArgs, LandscapeArgs, LqgOptimumArgs, TrainArgs,
-    WorkerArgs,
+    BenchArgs, CompareArgs, EnvArgs, EvalArgs, LandscapeArgs, LqgOptimumArgs, TrainArgs, WorkerArgs,
 };
 use crate::config;
 
 /// Prints `report` as JSON or for people.
 fn show<T: serde::Serialize + std::fmt::Display>(report: &T, as_json: bool) -> Result<()> {
-    let mut out = std::io::stdout().lock();
-    if as_json {
-        writeln!(out, "{}", serde_json::to_string(report)?)?;
-    } else {
-        writeln!(out, "{report}")?;
-    }
-    Ok(out.flush()?)
+    Ok(pegasus_session::show(report, as_json)?)
 }
 
 pub fn envs(as_json: bool) -> Result<()> {
@@ -49,24 +40,15 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         PolicyKind::Linear,
         None,
     )?;
-    let split = if args.heldout {
-        Split::Heldout
-    } else {
-        Split::Training
-    };
+    let split = Split::heldout_if(args.heldout);
     let scenarios = ScenarioSet {
         split,
         ..spec.scenarios
     };
     let backend = config::backend(&args.objective)?;
-    let report = pegasus_session::evaluate_policy(
-        &spec,
-        &backend,
-        &theta,
-        &scenarios,
-        args.payoffs,
-        args.episodes,
-    )?;
+    let (payoffs, episodes) = (args.payoffs, args.episodes);
+    let report =
+        pegasus_session::evaluate_policy(&spec, &backend, &theta, &scenarios, payoffs, episodes)?;
     show(&report, args.json)
 }
 
@@ -114,15 +96,9 @@ pub fn landscape(args: &LandscapeArgs) -> Result<()> {
         config::objective(objective, args.from.as_deref(), PolicyKind::Linear, None)?;
     let backend = config::backend(objective)?;
     let direction = args.direction.as_deref();
-    let line = pegasus_session::landscape(
-        &spec,
-        &backend,
-        &center,
-        direction,
-        args.points,
-        args.span,
-        &args.svg,
-    )?;
+    let (points, span) = (args.points, args.span);
+    let line =
+        pegasus_session::landscape(&spec, &backend, &center, direction, points, span, &args.svg)?;
     show(&line, args.json)
 }
 
@@ -142,33 +118,24 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         threads: args.threads.unwrap_or(threads),
         repeats: args.repeats,
         round_trips: args.round_trips,
-        farm: config::farm_settings(&FarmArgs {
-            stall_timeout: 2.0,
-            spin_us: 50,
-        })?,
+        farm: pegasus_session::FarmSettings::new(std::env::current_exe()?),
     })?;
     show(&report, args.json)
 }
 
 pub fn lqg_optimum(args: &LqgOptimumArgs) -> Result<()> {
-    let config: Option<serde_json::Value> = match &args.env_config {
-        Some(path) => Some(pegasus_session::read_json(path, "environment config")?),
-        None => None,
+    let (config, source) = match &args.env_config {
+        Some(path) => (
+            Some(pegasus_session::read_json(path, "environment config")?),
+            format!("--env-config {}", path.display()),
+        ),
+        None => (None, "the default system".to_string()),
     };
     let policy = match &args.policy {
-        Some(path) => Some((
-            path.as_path(),
-            pegasus_session::read_json(path, "policy file")?,
-        )),
+        Some(path) => Some((path.as_path(), pegasus_session::read_policy_file(path)?)),
         None => None,
     };
-    let report =
-        pegasus_session::lqg_optimum(config.as_ref(), policy).with_context(|| {
-            match &args.env_config {
-                Some(path) => format!("--env-config {}", path.display()),
-                None => "the default system".to_string(),
-            }
-        })?;
+    let report = pegasus_session::lqg_optimum(config.as_ref(), &source, policy)?;
     show(&report, args.json)
 }
 

@@ -27,19 +27,16 @@ pub fn environment(args: &EnvArgs) -> Result<Arc<dyn Environment>> {
     pegasus_envs::build(&args.env, config.as_ref()).with_context(|| source)
 }
 
-/// The spec of the flags, with the policy of `policy_file` (its class and θ) or of
-/// `kind` and the bias flags from θ = 0.
+/// The spec of the flags and a starting θ: the policy of a file (its class and θ),
+/// or `kind` with `bias` (the environment's default if `None`) from θ = 0.
 pub fn objective(
     args: &ObjectiveArgs,
-    policy_file: Option<&Path>,
+    file: Option<&Path>,
     kind: PolicyKind,
     bias: Option<bool>,
 ) -> Result<(TaskSpec, Vec<f64>)> {
     let (env_config, source) = env_config(&args.env)?;
-    let policy = match policy_file {
-        Some(path) => PolicyChoice::File(path),
-        None => PolicyChoice::Class { kind, bias },
-    };
+    let policy = file.map_or(PolicyChoice::Class { kind, bias }, PolicyChoice::File);
     Ok(pegasus_session::build_spec(&ObjectiveChoice {
         env: &args.env.env,
         env_config,

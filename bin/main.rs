@@ -6,12 +6,16 @@ mod config;
 
 use std::process::ExitCode;
 
-use clap::Parser;
-
 use args::{Cli, Command, SimCommand};
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    // Negative numbers are values: `--seed -1` is refused as a seed, not as a flag.
+    let command = <Cli as clap::CommandFactory>::command()
+        .mut_subcommands(|c| c.allow_negative_numbers(true));
+    let parsed = command
+        .try_get_matches()
+        .and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m));
+    let cli = match parsed {
         Ok(cli) => cli,
         Err(err) if !err.use_stderr() => {
             // --help and --version.
@@ -23,7 +27,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if !matches!(cli.command, Command::Worker(_)) {
+    if stops_cleanly(&cli.command) {
         pegasus_session::stop_on_signals();
     }
     pegasus_session::report_panics_in_one_line();
@@ -31,6 +35,21 @@ fn main() -> ExitCode {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(err)) => pegasus_session::exit_for(err.as_ref()),
         Err(_) => ExitCode::FAILURE,
+    }
+}
+
+/// Whether SIGINT and SIGTERM stop the command cleanly (a run after its checkpoint, a
+/// farm after removing its shared memory) rather than at once (a computation in
+/// process has nothing to clean up; a worker leaves it to its coordinator).
+fn stops_cleanly(command: &Command) -> bool {
+    let farm = |o: &args::ObjectiveArgs| o.backend == pegasus_session::BackendKind::Farm;
+    match command {
+        Command::Eval(a) => farm(&a.objective),
+        Command::Landscape(a) => farm(&a.objective),
+        _ => matches!(
+            command,
+            Command::Train(_) | Command::Compare(_) | Command::Bench(_)
+        ),
     }
 }
 
@@ -59,25 +78,43 @@ fn clap_line(err: &clap::Error) -> String {
     };
     let rendered = err.render().to_string();
     let first = rendered.lines().next().unwrap_or("error: bad arguments");
-    if err.kind() == ErrorKind::MissingRequiredArgument {
-        // "Usage: pegasus train --env <ID> …": the words before the first flag.
-        let usage = rendered
-            .lines()
-            .find(|l| l.starts_with("Usage:"))
-            .unwrap_or("");
-        let words = usage.split_whitespace().skip(2);
-        let command: Vec<&str> = words
-            .take_while(|w| !w.starts_with(['-', '<', '[']))
+    // "Usage: pegasus train --env <ID> …": the command's words, before the first flag.
+    let usage = rendered.lines().find(|l| l.starts_with("Usage:"));
+    let words: Vec<&str> = (usage.unwrap_or("").split_whitespace().skip(2))
+        .take_while(|w| !w.starts_with(['-', '<', '[']))
+        .collect();
+    if matches!(
+        err.kind(),
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand
+    ) {
+        // `pegasus` or `pegasus sim` alone: name the commands there are.
+        let mut command = <Cli as clap::CommandFactory>::command();
+        for word in &words {
+            command = command.find_subcommand(word).cloned().unwrap_or(command);
+        }
+        let names: Vec<&str> = command
+            .get_subcommands()
+            .filter(|c| !c.is_hide_set())
+            .map(|c| c.get_name())
             .collect();
+        let name = std::iter::once("pegasus")
+            .chain(words.iter().copied())
+            .collect::<Vec<_>>()
+            .join(" ");
+        return format!(
+            "error: {name} needs a command: {} (see {name} --help)",
+            names.join(", ")
+        );
+    }
+    if err.kind() == ErrorKind::MissingRequiredArgument {
         let mut missing = strings(ContextKind::InvalidArg);
         let last = missing.pop().unwrap_or_default();
         let all = [missing.join(", "), last]
-            .map(|s| s)
             .into_iter()
             .filter(|s| !s.is_empty());
         return format!(
             "error: {} needs {}",
-            command.join(" "),
+            words.join(" "),
             all.collect::<Vec<_>>().join(" and ")
         );
     }

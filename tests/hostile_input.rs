@@ -272,7 +272,7 @@ fn flags_that_would_overflow_are_refused() {
     };
     assert_user_error(
         eval(&["--stall-timeout", "1e20"]),
-        "--stall-timeout must be a positive number of seconds",
+        "--stall-timeout must lie in 0.2..=86400 seconds, not 100000000000000000000",
     );
     assert_user_error(
         eval(&["--spin-us", "18446744073709551615"]),
@@ -659,4 +659,158 @@ fn hostile_invocations_exit_with_1_or_2() {
         assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
         assert!(!stderr.contains("internal error"), "{args:?}: {stderr}");
     }
+}
+
+/// What an independent review of these issues found, each pinned.
+#[test]
+fn review_findings_stay_fixed() {
+    let dir = Scratch::new("review");
+    // --svg writes through a link instead of replacing it.
+    let target = dir.write("target.svg", "");
+    let link = dir.join("link.svg");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let output = run(&[
+        "landscape",
+        "--env",
+        "lqg",
+        "--scenarios",
+        "3",
+        "--seed",
+        "1",
+        "--horizon",
+        "20",
+        "--points",
+        "3",
+        "--svg",
+        &link,
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(std::fs::read_to_string(&target).unwrap().contains("<svg"));
+
+    // --overwrite with a bad setting keeps the old run.
+    let out = dir.join("run");
+    let train = |extra: &[&str]| {
+        let mut args = vec![
+            "train",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "4",
+            "--seed",
+            "1",
+            "--budget",
+            "40",
+            "--heldout-scenarios",
+            "4",
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    assert!(train(&[]).status.success());
+    let policy = std::fs::read(format!("{out}/policy.json")).unwrap();
+    assert_user_error(
+        train(&["--overwrite", "--step", "inf"]),
+        "--step must be a positive number, not inf",
+    );
+    assert_eq!(std::fs::read(format!("{out}/policy.json")).unwrap(), policy);
+
+    // A horizon beyond memory is refused up front.
+    let gain = dir.write(
+        "gain.json",
+        r#"{"kind": "linear", "input_dim": 2, "output_dim": 1, "weights": [[-1, -1]]}"#,
+    );
+    assert_user_error(
+        run(&[
+            "eval",
+            "--env",
+            "lqg",
+            "--policy",
+            &gain,
+            "--scenarios",
+            "3",
+            "--seed",
+            "1",
+            "--horizon",
+            "18446744073709551615",
+        ]),
+        "--horizon 18446744073709551615",
+    );
+    // A policy file as a positional array is refused.
+    let array = dir.write(
+        "array.json",
+        r#"["linear", 2, 1, [[-1, -1]], null, null, null]"#,
+    );
+    assert_user_error(
+        run(&[
+            "eval",
+            "--env",
+            "lqg",
+            "--policy",
+            &array,
+            "--scenarios",
+            "3",
+            "--seed",
+            "1",
+        ]),
+        "must be a JSON object of the policy's fields",
+    );
+    // No command, a negative seed, too few rollouts for compare.
+    assert_user_error(run(&[]), "pegasus needs a command: envs, sim, eval");
+    assert_user_error(run(&["sim"]), "pegasus sim needs a command: step");
+    assert_user_error(
+        run(&[
+            "train",
+            "--env",
+            "cartpole",
+            "--scenarios",
+            "3",
+            "--seed",
+            "-1",
+            "--out",
+            &out,
+        ]),
+        "invalid value '-1' for '--seed <S>'",
+    );
+    assert_user_error(
+        run(&[
+            "compare",
+            "--env",
+            "lqg",
+            "--scenarios",
+            "5",
+            "--seed",
+            "1",
+            "--horizon",
+            "20",
+            "--rollouts",
+            "10",
+        ]),
+        "--rollouts 10 is too few for one batch of fd",
+    );
+    // States no episode reaches are refused by sim step.
+    let mut state = vec![0.0; 22];
+    state[12] = 1.0;
+    state[21] = -1.0;
+    let line = serde_json::json!({"state": state, "action": [0, 0, 0, 0]}).to_string();
+    assert_user_error(
+        crate::common::run_with_input(&["sim", "step", "--env", "helicopter-hover"], &line),
+        "the steps flown (state 21) is -1, not a whole number in 0..6000",
+    );
+    let line = r#"{"state": [0, 0, 0.5, 0, 0, 0, 6.2, 0], "action": [0, 0]}"#;
+    assert_user_error(
+        crate::common::run_with_input(&["sim", "step", "--env", "bicycle"], line),
+        "the heading ψ (state 6) is 6.2, not in (−π, π]",
+    );
 }

@@ -80,5 +80,5 @@ pub use simulator::{
 };
 pub use spec::{PolicySpec, SpecError, TaskSpec};
 pub use statistics::ObservationStatistics;
-pub use stop::{request_stop, stop_requested};
+pub use stop::{CleanupGuard, cleanup_pending, request_stop, stop_requested};
 pub use task::{Environment, NoiseCache, Task, TaskError};

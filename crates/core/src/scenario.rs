@@ -40,6 +40,17 @@ pub enum Split {
     Heldout,
 }
 
+impl Split {
+    /// The held-out split when `heldout`, else the training one (`eval --heldout`).
+    pub fn heldout_if(heldout: bool) -> Split {
+        if heldout {
+            Split::Heldout
+        } else {
+            Split::Training
+        }
+    }
+}
+
 /// Whose numbers a stream holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Channel {
@@ -112,7 +123,12 @@ impl fmt::Display for ScenarioSet {
             Split::Training => "training",
             Split::Heldout => "held-out",
         };
-        write!(f, "{} {split} scenarios of seed {}", self.count, self.seed)
+        let noun = if self.count == 1 {
+            "scenario"
+        } else {
+            "scenarios"
+        };
+        write!(f, "{} {split} {noun} of seed {}", self.count, self.seed)
     }
 }
 

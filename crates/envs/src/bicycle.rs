@@ -79,7 +79,7 @@
 
 use std::f64::consts::PI;
 
-use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
+use pegasus_core::{ActionSpace, Draws, InputError, Simulator, Transition, validate_state_numbers};
 use serde::Deserialize;
 
 /// Settable parameters (`--env-config`).
@@ -251,6 +251,34 @@ impl Simulator for Bicycle {
     fn observe(&self, state: &[f64], observation: &mut [f64]) {
         observation[..4].copy_from_slice(&state[..4]);
         observation[4] = self.angle_to_goal(state);
+    }
+
+    /// States a ride can reach: a heading in (−π, π], the handlebar within its clip,
+    /// a whole, non-negative count of steps. Others would step (`sim step`) to numbers
+    /// no episode produces.
+    fn validate_state(&self, state: &[f64]) -> Result<(), InputError> {
+        validate_state_numbers(self, state)?;
+        let invariant = |what, value, requirement| {
+            Err(InputError::Invariant {
+                what,
+                value,
+                requirement,
+            })
+        };
+        if !(state[6] > -PI && state[6] <= PI) {
+            return invariant("the heading ψ (state 6)", state[6], "in (−π, π]");
+        }
+        if state[2].abs() > MAX_HANDLEBAR {
+            return invariant(
+                "the handlebar angle θ (state 2)",
+                state[2],
+                "within ±1.3963 rad",
+            );
+        }
+        if state[7] < 0.0 || state[7].fract() != 0.0 {
+            return invariant("the steps ridden (state 7)", state[7], "a whole number ≥ 0");
+        }
+        Ok(())
     }
 
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {

@@ -343,6 +343,15 @@ impl Simulator for Helicopter {
                 requirement: "1",
             });
         }
+        let steps = state[21];
+        if !(0.0..EPISODE_STEPS as f64).contains(&steps) || steps.fract() != 0.0 {
+            // A count outside the episode pays a crash penalty no flight can earn.
+            return Err(InputError::Invariant {
+                what: "the steps flown (state 21)",
+                value: steps,
+                requirement: "a whole number in 0..6000",
+            });
+        }
         Ok(())
     }
 

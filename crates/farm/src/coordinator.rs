@@ -120,6 +120,8 @@ pub struct Farm {
     node: Node<ipc::Service>,
     config: Config,
     space: RunSpace,
+    /// Dropped after the namespace: until then a second signal waits for the cleanup.
+    _cleanup: pegasus_core::CleanupGuard,
 }
 
 impl std::fmt::Debug for Farm {
@@ -229,6 +231,7 @@ impl Farm {
             node,
             config,
             space,
+            _cleanup: pegasus_core::CleanupGuard::new(),
         };
         for _ in 0..workers {
             farm.spawn()?;

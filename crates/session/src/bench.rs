@@ -275,12 +275,12 @@ impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "{}: {} scenarios × {} candidates, horizon {} ({:.1} M steps per batch), {} timed batches each",
+            "{}: {} scenarios × {} candidates, horizon {} ({} M steps per batch), {} timed batches each",
             self.env,
             self.scenarios,
             self.candidates,
             self.horizon,
-            self.steps_per_batch as f64 / 1e6,
+            crate::human::significant(self.steps_per_batch as f64 / 1e6, 3),
             self.repeats
         )?;
         write!(

@@ -4,7 +4,7 @@
 //!
 //! | bytes | what |
 //! |---|---|
-//! | 8 | magic `PEGASUS\x01`'s first 7 bytes and a zero: `b"PGSCKPT\0"` |
+//! | 8 | magic, [`MAGIC`] (`PGSCKPT` and a zero byte) |
 //! | 4 | format version ([`FORMAT_VERSION`]) |
 //! | 8 | body length `n` |
 //! | n | body: bincode 2 (standard configuration) of the run identity, the optimizer with its whole state, the run state and the fault count |
@@ -43,6 +43,8 @@ pub struct Checkpoint {
     pub faulted: usize,
     /// Why the run ended, once it has: resuming a finished run changes nothing.
     pub finished: Option<String>,
+    /// Wall time the run has spent so far, over all its invocations.
+    pub seconds: f64,
 }
 
 /// Why a checkpoint cannot be used.
@@ -292,6 +294,7 @@ pub(crate) mod tests {
             state,
             faulted: 1,
             finished: None,
+            seconds: 2.5,
         }
     }
 

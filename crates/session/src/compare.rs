@@ -23,6 +23,8 @@ pub struct CompareRow {
     pub evaluations: usize,
     /// V̂ on the training scenarios.
     pub objective: f64,
+    /// Its standard error.
+    pub standard_error: Option<f64>,
     /// V̂ on the held-out scenarios.
     pub heldout_objective: f64,
     /// Its standard error.
@@ -59,24 +61,71 @@ impl std::fmt::Display for Comparison {
             "{}: {} rollouts each; PEGASUS optimizers on {} fixed scenarios (seed {}), reinforce on fresh ones; held out: {} scenarios",
             self.env, self.rollout_budget, self.scenarios, self.seed, self.heldout_scenarios
         )?;
-        // Spelled out: "V̂" is two chars wide to the formatter but one on screen.
-        write!(
-            f,
-            "optimizer      rollouts    training V̂   held-out V̂ ± s.e.      seconds"
-        )?;
-        for row in &self.results {
-            write!(
-                f,
-                "\n{:<14} {:>8}    {:>9.6}    {:>9.6} ± {:<8.6} {:>8.2}",
-                row.optimizer.name(),
-                row.rollouts,
-                row.objective,
-                row.heldout_objective,
-                row.heldout_standard_error.unwrap_or(f64::NAN),
-                row.seconds,
-            )?;
+        use crate::human::estimate;
+        let cells: Vec<[String; 5]> = self
+            .results
+            .iter()
+            .map(|row| {
+                [
+                    row.optimizer.name().to_string(),
+                    row.rollouts.to_string(),
+                    estimate(row.objective, row.standard_error),
+                    estimate(row.heldout_objective, row.heldout_standard_error),
+                    format!("{:.2}", row.seconds),
+                ]
+            })
+            .collect();
+        let header = [
+            "optimizer",
+            "rollouts",
+            "training V̂ ± s.e.",
+            "held-out V̂ ± s.e.",
+            "seconds",
+        ];
+        let width = |i: usize| {
+            let widest = cells
+                .iter()
+                .map(|c| c[i].chars().count())
+                .max()
+                .unwrap_or(0);
+            widest.max(header[i].chars().count())
+        };
+        let widths: Vec<usize> = (0..5).map(width).collect();
+        // Padded by characters: "V̂" and "±" are wider in bytes than on screen.
+        let pad = |text: &str, w: usize, left: bool| {
+            let fill = " ".repeat(w.saturating_sub(text.chars().count()));
+            if left {
+                format!("{text}{fill}")
+            } else {
+                format!("{fill}{text}")
+            }
+        };
+        let line = |row: [&str; 5]| {
+            (0..5)
+                .map(|i| pad(row[i], widths[i], i == 0))
+                .collect::<Vec<_>>()
+                .join("   ")
+        };
+        write!(f, "{}", line(header))?;
+        for c in &cells {
+            write!(f, "\n{}", line([&c[0], &c[1], &c[2], &c[3], &c[4]]))?;
         }
         Ok(())
+    }
+}
+
+/// A budget error of one optimizer, in the terms of `compare`'s own flag.
+fn rollouts_too_few(e: SessionError, which: OptimizerName, rollouts: usize) -> SessionError {
+    match e {
+        SessionError::BudgetTooSmall { .. }
+        | SessionError::Setting {
+            setting: "--budget",
+            ..
+        } => SessionError::setting(
+            "--rollouts",
+            format!("{rollouts} is too few for one batch of {which}"),
+        ),
+        other => other,
     }
 }
 
@@ -112,7 +161,8 @@ pub fn compare(
     for &which in optimizers {
         let started = Instant::now();
         let trained = if which == OptimizerName::Reinforce {
-            reinforce(spec, &start, settings, rollouts, training.seed, None)?
+            reinforce(spec, &start, settings, rollouts, training.seed, None)
+                .map_err(|e| rollouts_too_few(e, which, rollouts))?
         } else {
             let budget = rollouts / m;
             let optimizer = build_optimizer(
@@ -132,7 +182,8 @@ pub fn compare(
                 0,
                 budget,
                 None,
-            )?
+            )
+            .map_err(|e| rollouts_too_few(e, which, rollouts))?
         };
         let report = report(evaluator.as_mut(), &training, &heldout, &trained.theta)?;
         rows.push(CompareRow {
@@ -140,6 +191,7 @@ pub fn compare(
             rollouts: trained.rollouts,
             evaluations: trained.evaluations,
             objective: report.objective,
+            standard_error: report.standard_error,
             heldout_objective: report.heldout_objective,
             heldout_standard_error: report.heldout_standard_error,
             seconds: started.elapsed().as_secs_f64(),

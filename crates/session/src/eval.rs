@@ -14,7 +14,8 @@ use crate::objective::{BackendSpec, build_evaluator};
 pub struct EpisodeReport {
     /// Steps simulated.
     pub steps: usize,
-    /// Whether the simulator ended it (a crash, a fall, a goal).
+    /// Whether the simulator ended it (a crash, a fall, a goal; also the helicopter's
+    /// 6000th step, which ends every flight, as in the 2008 competition code).
     pub terminated: bool,
     /// The reward of its last step.
     pub final_reward: f64,

@@ -4,6 +4,27 @@
 use std::error::Error;
 use std::process::ExitCode;
 
+/// Prints a report on stdout: JSON (`--json`) or its text for people. A reader that
+/// stopped reading comes back as a broken pipe (exit 0); a full or closed stdout is
+/// named.
+pub fn show<T: serde::Serialize + std::fmt::Display>(
+    report: &T,
+    as_json: bool,
+) -> Result<(), crate::SessionError> {
+    use std::io::Write;
+    let text = match as_json {
+        true => serde_json::to_string(report).map_err(|e| std::io::Error::other(e.to_string())),
+        false => Ok(report.to_string()),
+    };
+    let mut out = std::io::stdout().lock();
+    text.and_then(|text| writeln!(out, "{text}"))
+        .and_then(|()| out.flush())
+        .map_err(crate::SessionError::io(
+            "write",
+            std::path::Path::new("standard output"),
+        ))
+}
+
 /// Makes a panic (a defect, never the answer to an input) print one line; the caller
 /// catches the unwind and exits 1 instead of 101.
 pub fn report_panics_in_one_line() {
@@ -55,10 +76,16 @@ pub fn exit_for(err: &(dyn Error + 'static)) -> ExitCode {
         cause = e.source();
     }
     if let Some(signal) = pegasus_core::stop_requested() {
-        let name = crate::error::signal_name(signal);
-        crate::run::tell_user(format_args!(
-            "error: stopped by {name}; what was written so far is kept"
-        ));
+        // The run loop says what it kept; anything else just stopped.
+        let mut cause = Some(err);
+        let mut line = format!("stopped by {}", crate::error::signal_name(signal));
+        while let Some(e) = cause {
+            if let Some(stopped @ crate::SessionError::Interrupted(_)) = e.downcast_ref() {
+                line = stopped.to_string();
+            }
+            cause = e.source();
+        }
+        crate::run::tell_user(format_args!("error: {line}"));
         return ExitCode::from((128 + signal).clamp(0, 255) as u8);
     }
     crate::run::tell_user(format_args!("error: {}", one_line(err)));

@@ -106,7 +106,9 @@ pub fn landscape(
         fixed,
         fresh,
     };
-    crate::run::write_atomically(svg, line.svg_text().as_bytes())?;
+    // Written in place, not through a rename: the path may be a device, a pipe or a
+    // link that must stay what it is.
+    std::fs::write(svg, line.svg_text()).map_err(SessionError::io("write --svg", svg))?;
     Ok(line)
 }
 
@@ -130,7 +132,8 @@ impl serde::Serialize for Landscape {
                 })
             })
             .collect();
-        serde_json::json!({"scenarios": self.scenarios, "seed": self.seed, "points": points, "svg": self.svg})
+        let svg = self.svg.display().to_string();
+        serde_json::json!({"scenarios": self.scenarios, "seed": self.seed, "points": points, "svg": svg})
             .serialize(s)
     }
 }

@@ -65,15 +65,15 @@ pub use checkpoint::{Checkpoint, CheckpointError, FORMAT_VERSION, MAGIC};
 pub use compare::{CompareRow, Comparison, compare};
 pub use error::{SessionError, signal_name};
 pub use eval::{EpisodeReport, EvalReport, evaluate_policy};
-pub use exit::{exit_for, one_line, report_panics_in_one_line};
+pub use exit::{exit_for, one_line, report_panics_in_one_line, show};
 pub use human::{count, estimate, significant};
 pub use landscape::{Landscape, landscape};
 pub use limits::{available_memory, check_table_fits};
 pub use listing::{EnvironmentRow, environments};
 pub use lqg::{LqgReport, lqg_optimum};
 pub use objective::{
-    BackendKind, BackendSpec, FarmSettings, build_evaluator, build_task, policy_from_file,
-    read_json,
+    BackendKind, BackendSpec, FarmSettings, build_evaluator, policy_for_env, policy_from_file,
+    read_json, read_policy_file,
 };
 pub use optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 pub use pegasus_core::{Evaluator, TaskSpec};

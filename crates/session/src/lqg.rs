@@ -32,17 +32,28 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     m.row_iter().map(|r| r.iter().copied().collect()).collect()
 }
 
-/// Solves the system of `config` (the double integrator by default), with the exact
-/// cost of `policy`'s gain (the file's path names it in errors).
+/// Solves the system of `config` (the double integrator by default; `config_source`
+/// names it in errors), with the exact cost of `policy`'s gain (the file's path names
+/// it in errors).
 pub fn lqg_optimum(
     config: Option<&serde_json::Value>,
+    config_source: &str,
     policy: Option<(&std::path::Path, PolicyFile)>,
 ) -> Result<LqgReport, SessionError> {
-    let lqg = pegasus_envs::lqg(config)?;
+    let lqg = pegasus_envs::lqg(config).map_err(|source| SessionError::EnvConfig {
+        source_name: config_source.to_string(),
+        source,
+    })?;
     let optimum = lqg.optimum();
     let cost = match policy {
         None => None,
         Some((path, file)) => {
+            if let Some(env) = file.env.as_deref().filter(|env| *env != "lqg") {
+                return Err(SessionError::Policy {
+                    path: path.to_path_buf(),
+                    problem: format!("was made for env `{env}`, not `lqg`"),
+                });
+            }
             let gain = lqg
                 .gain_of_policy(&file)
                 .map_err(|e| SessionError::Policy {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::time::Duration;
 
-use pegasus_core::{Environment, Evaluator, PolicyFile, PolicySpec, Task, TaskSpec};
+use pegasus_core::{Environment, Evaluator, PolicyFile, PolicySpec, TaskSpec};
 use pegasus_farm::{Farm, FarmOptions, InProcess};
 
 use crate::error::SessionError;
@@ -46,6 +46,8 @@ pub struct FarmSettings {
     pub spin: Duration,
 }
 
+/// The shortest stall timeout accepted: two of a computing worker's heartbeats.
+const MIN_STALL_SECONDS: f64 = 0.2;
 /// The longest stall timeout accepted: a day.
 const MAX_STALL_SECONDS: f64 = 86_400.0;
 /// The longest spin accepted: a second.
@@ -59,12 +61,11 @@ impl FarmSettings {
         stall_seconds: f64,
         spin_us: u64,
     ) -> Result<FarmSettings, SessionError> {
-        if !(stall_seconds.is_finite() && stall_seconds > 0.0 && stall_seconds <= MAX_STALL_SECONDS)
-        {
+        if !(MIN_STALL_SECONDS..=MAX_STALL_SECONDS).contains(&stall_seconds) {
             return Err(SessionError::setting(
                 "--stall-timeout",
                 format!(
-                    "must be a positive number of seconds up to {MAX_STALL_SECONDS}, not {stall_seconds}"
+                    "must lie in {MIN_STALL_SECONDS}..={MAX_STALL_SECONDS} seconds, not {stall_seconds}"
                 ),
             ));
         }
@@ -110,9 +111,15 @@ pub fn build_evaluator(
     spec: &TaskSpec,
     backend: &BackendSpec,
 ) -> Result<Box<dyn Evaluator>, SessionError> {
+    // One rollout keeps its scenario's noise up to the horizon: a horizon of 2⁶⁴
+    // steps must be refused here, not by the OOM killer.
+    let task = pegasus_envs::build_task(spec)?;
+    let per_rollout = task.noise_bytes_per_scenario() / size_of::<f64>();
+    let rollouts = backend.workers.max(1);
+    let what = format!("--horizon {} ({rollouts} rollouts at a time)", spec.horizon);
+    crate::limits::check_table_fits(rollouts, per_rollout, &what)?;
     let evaluator: Box<dyn Evaluator> = match backend.kind {
         BackendKind::Inproc => {
-            let task = pegasus_envs::build_task(spec)?;
             Box::new(InProcess::new(task, backend.workers, backend.noise_memory))
         }
         BackendKind::Farm => {
@@ -130,11 +137,6 @@ pub fn build_evaluator(
         }
     };
     Ok(Box::new(crate::limits::Guarded(evaluator)))
-}
-
-/// The task of `spec`, in process.
-pub fn build_task(spec: &TaskSpec) -> Result<Task, SessionError> {
-    Ok(pegasus_envs::build_task(spec)?)
 }
 
 /// Reads and parses a JSON file, naming it in every error.
@@ -159,8 +161,24 @@ pub fn policy_from_file(
     path: &Path,
     env: &dyn Environment,
 ) -> Result<(PolicySpec, Vec<f64>), SessionError> {
-    let file: PolicyFile = read_json(path, "policy file")?;
-    policy_for_env(file, path, env)
+    policy_for_env(read_policy_file(path)?, path, env)
+}
+
+/// Reads a policy file: a JSON object of the file format's fields (an array would be
+/// read as the fields in order, silently; unknown fields are refused).
+pub fn read_policy_file(path: &Path) -> Result<PolicyFile, SessionError> {
+    let value: serde_json::Value = read_json(path, "policy file")?;
+    if !value.is_object() {
+        return Err(SessionError::Policy {
+            path: path.to_path_buf(),
+            problem: "must be a JSON object of the policy's fields".into(),
+        });
+    }
+    serde_json::from_value(value).map_err(|source| SessionError::Malformed {
+        what: "policy file",
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// The policy class and θ of `file` (read from `path`, named in errors) for `env`.

@@ -57,19 +57,6 @@ impl OptimizerName {
             OptimizerName::Reinforce => "reinforce",
         }
     }
-
-    /// One line saying what it is, for help texts.
-    pub fn summary(self) -> &'static str {
-        match self {
-            OptimizerName::Fd => "finite-difference ascent with BFGS directions and a line search",
-            OptimizerName::NelderMead => "Nelder–Mead simplex search, batched, with restarts",
-            OptimizerName::Cmaes => "CMA-ES with Hansen's default constants",
-            OptimizerName::Ars => "Augmented Random Search (V1; V2 with --ars-v2)",
-            OptimizerName::Spsa => "simultaneous perturbation stochastic approximation",
-            OptimizerName::RandomSearch => "random search around the best point: the floor",
-            OptimizerName::Reinforce => "REINFORCE on fresh random numbers (the baseline)",
-        }
-    }
 }
 
 impl std::fmt::Display for OptimizerName {

@@ -20,6 +20,13 @@ pub fn stochastic_kind(linear: &PolicyClass) -> PolicyKind {
     }
 }
 
+/// Checks REINFORCE's settings before a run directory is taken for it.
+pub(crate) fn check_settings(settings: &Hyperparameters) -> Result<(), SessionError> {
+    positive("--reinforce-std", settings.reinforce_std)?;
+    positive("--learning-rate", settings.learning_rate)?;
+    Ok(())
+}
+
 /// REINFORCE on fresh random numbers for every episode, `budget` episodes in all,
 /// from the linear policy `start` of the task of `spec`. The result is the
 /// deterministic mean policy (`linear`: the stochastic policy without its noise), to

@@ -45,6 +45,8 @@ pub struct RunDir {
     progress: bool,
     /// The class and environment of `best_policy.json`, and the bits last written.
     best: Option<(PolicyClass, String, Vec<u64>)>,
+    /// Wall time spent by the run's earlier invocations (resumed runs).
+    seconds_before: f64,
 }
 
 /// Writes a line for the user on stderr. A closed or full stderr (`2>/dev/full`) must
@@ -89,18 +91,18 @@ impl RunDir {
     pub const BEST_POLICY: &str = "best_policy.json";
 
     /// Opens the history of the run in `dir` for `identity`: a new one, or (resuming
-    /// after `kept` batches) the old one cut back to those batches, so that history and
-    /// checkpoint agree.
+    /// after `(batches, seconds)`) the old one cut back to those batches, so that
+    /// history and checkpoint agree, with its clock going on from those seconds.
     pub fn open(
         dir: &Path,
         identity: String,
-        resume_after: Option<usize>,
+        resume_after: Option<(usize, f64)>,
         progress: bool,
     ) -> Result<RunDir, SessionError> {
         let history_path = dir.join(Self::HISTORY);
-        let kept = match resume_after {
-            Some(iterations) => history_prefix(&history_path, iterations)?,
-            None => String::new(),
+        let (kept, seconds_before) = match resume_after {
+            Some((iterations, seconds)) => (history_prefix(&history_path, iterations)?, seconds),
+            None => (String::new(), 0.0),
         };
         let mut file = OpenOptions::new()
             .create(true)
@@ -117,6 +119,7 @@ impl RunDir {
             identity,
             progress,
             best: None,
+            seconds_before,
         })
     }
 
@@ -129,11 +132,6 @@ impl RunDir {
     /// Whether to print a line per batch on stderr.
     pub fn progress(&self) -> bool {
         self.progress
-    }
-
-    /// The checkpoint's path.
-    pub fn checkpoint_path(&self) -> &Path {
-        &self.checkpoint
     }
 
     /// Appends one line to the history, flushed.
@@ -150,6 +148,7 @@ impl RunDir {
         optimizer: &AnyOptimizer,
         state: &RunState,
         faulted: usize,
+        seconds: f64,
     ) -> Result<(), SessionError> {
         self.append(line)?;
         if let Some((class, env, written)) = &mut self.best {
@@ -162,7 +161,7 @@ impl RunDir {
                 *written = bits;
             }
         }
-        self.save(optimizer, state, faulted, None)
+        self.save(optimizer, state, faulted, None, seconds)
     }
 
     /// Writes the checkpoint; `finished` marks the end of the run.
@@ -172,6 +171,7 @@ impl RunDir {
         state: &RunState,
         faulted: usize,
         finished: Option<String>,
+        seconds: f64,
     ) -> Result<(), SessionError> {
         let checkpoint = Checkpoint {
             identity: self.identity.clone(),
@@ -179,6 +179,7 @@ impl RunDir {
             state: state.clone(),
             faulted,
             finished,
+            seconds,
         };
         write_atomically(&self.checkpoint, &checkpoint.encode())
     }
@@ -222,6 +223,8 @@ pub fn optimize(
     mut run_dir: Option<&mut RunDir>,
 ) -> Result<Trained, SessionError> {
     let started = Instant::now();
+    let before = run_dir.as_deref().map_or(0.0, |d| d.seconds_before);
+    let seconds = || before + started.elapsed().as_secs_f64();
     let class = evaluator.task().policy().clone();
     if let Some(dir) = run_dir.as_deref_mut() {
         dir.track_best_policy(class.clone(), evaluator.task().simulator().id());
@@ -256,16 +259,19 @@ pub fn optimize(
                 "evaluations": p.evaluations,
                 "batch_best": finite(p.batch_best),
                 "best": finite(p.best_value),
-                "seconds": started.elapsed().as_secs_f64(),
+                "seconds": seconds(),
                 "note": p.note,
             });
             if let Some(dir) = run_dir.as_deref_mut() {
                 let faulted = *faults.borrow().0;
-                dir.record(&line, optimizer, state, faulted)?;
+                dir.record(&line, optimizer, state, faulted, seconds())?;
                 if dir.progress {
                     tell_user(format_args!(
-                        "batch {:>4}  evaluations {:>7}  best {:<24}  {}",
-                        p.iteration, p.evaluations, p.best_value, p.note
+                        "batch {:>4}  evaluations {:>7}  best V̂ {:<14}  {}",
+                        p.iteration,
+                        p.evaluations,
+                        crate::human::significant(p.best_value, 8),
+                        p.note
                     ));
                 }
             }
@@ -288,7 +294,7 @@ pub fn optimize(
         return Err(SessionError::BudgetTooSmall { budget });
     }
     if let Some(dir) = run_dir {
-        dir.save(&optimizer, &state, faulted, Some(stop.clone()))?;
+        dir.save(&optimizer, &state, faulted, Some(stop.clone()), seconds())?;
     }
     if !state.best_value.is_finite()
         && let Some(fault) = first_fault
@@ -307,7 +313,7 @@ pub fn optimize(
         rollouts: state.evaluations * training.count,
         iterations: state.iterations,
         stop,
-        seconds: started.elapsed().as_secs_f64(),
+        seconds: seconds(),
         faulted,
         best_value: Some(state.best_value),
     })
@@ -321,6 +327,7 @@ impl Trained {
         faulted: usize,
         stop: String,
         scenarios: usize,
+        seconds: f64,
     ) -> Trained {
         Trained {
             rollouts: state.evaluations * scenarios,
@@ -330,7 +337,7 @@ impl Trained {
             theta: state.best,
             class,
             stop,
-            seconds: 0.0,
+            seconds,
             faulted,
         }
     }

@@ -1,6 +1,7 @@
 //! SIGINT and SIGTERM as requests to stop cleanly: the run loop stops after the next
 //! checkpoint, a farm stops its workers and removes its shared memory, and the command
-//! exits with 128 + the signal. A second signal exits at once.
+//! exits with 128 + the signal. A second signal exits at once, unless a cleanup is
+//! under way (a farm stopping its workers, which takes milliseconds).
 
 /// Installs the handlers; call once, early, in the command-line process (not in
 /// workers, which leave the decision to their coordinator).
@@ -18,7 +19,7 @@ pub fn stop_on_signals() {
 }
 
 extern "C" fn on_signal(signal: libc::c_int) {
-    if pegasus_core::request_stop(signal).is_some() {
+    if pegasus_core::request_stop(signal).is_some() && !pegasus_core::cleanup_pending() {
         // SAFETY: `_exit` is async-signal-safe; a second Ctrl-C means now.
         unsafe { libc::_exit(128 + signal) };
     }

@@ -84,8 +84,8 @@ pub struct TrainSummary {
     pub workers: usize,
     /// Workers that died or hung and were replaced.
     pub worker_failures: usize,
-    /// The policy file written.
-    pub policy: PathBuf,
+    /// The policy file written (as text: a path that is not UTF-8 shows lossily).
+    pub policy: String,
 }
 
 /// What must not change when a run is resumed, as JSON text: the task spec, the
@@ -102,7 +102,11 @@ pub fn run_identity(config: &TrainConfig) -> String {
 }
 
 fn write_json(path: &Path, value: &impl Serialize) -> Result<(), SessionError> {
-    let text = serde_json::to_string_pretty(value).expect("plain data serializes") + "\n";
+    let text = serde_json::to_string_pretty(value).map_err(|source| SessionError::Malformed {
+        what: "the report for",
+        path: path.to_path_buf(),
+        source,
+    })? + "\n";
     write_atomically(path, text.as_bytes())
 }
 
@@ -116,15 +120,19 @@ pub const RUN_FILES: [&str; 6] = [
     "summary.json",
 ];
 
-/// Refuses to start a new run in a directory that holds another (never deleting a
-/// result nobody asked to delete), or, with `overwrite`, removes that run's files.
-fn claim_run_dir(out: &Path, resume: bool, overwrite: bool) -> Result<(), SessionError> {
+/// The files of another run in `out` that a new run would replace: refused unless
+/// `overwrite` (never deleting a result nobody asked to delete); none when resuming.
+fn other_run_files(
+    out: &Path,
+    resume: bool,
+    overwrite: bool,
+) -> Result<Vec<PathBuf>, SessionError> {
     let present: Vec<&str> = RUN_FILES
         .into_iter()
         .filter(|name| out.join(name).exists())
         .collect();
     if resume || present.is_empty() {
-        return Ok(());
+        return Ok(Vec::new());
     }
     if !overwrite {
         return Err(SessionError::setting(
@@ -136,19 +144,23 @@ fn claim_run_dir(out: &Path, resume: bool, overwrite: bool) -> Result<(), Sessio
             ),
         ));
     }
-    for name in present {
-        let path = out.join(name);
-        std::fs::remove_file(&path).map_err(SessionError::io("remove", &path))?;
+    Ok(present.into_iter().map(|name| out.join(name)).collect())
+}
+
+/// Takes `out` for this run, once everything about the run has been checked: removes
+/// the replaced run's files and creates the directory.
+fn claim_run_dir(out: &Path, replaced: &[PathBuf]) -> Result<(), SessionError> {
+    for path in replaced {
+        std::fs::remove_file(path).map_err(SessionError::io("remove", path))?;
     }
-    Ok(())
+    std::fs::create_dir_all(out).map_err(SessionError::io("create --out", out))
 }
 
 /// Runs `config` to the end and writes the run directory: `task.json`,
 /// `history.jsonl`, `checkpoint.bin`, `policy.json` and `summary.json`.
 pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
     let out = &config.out;
-    claim_run_dir(out, config.resume, config.overwrite)?;
-    std::fs::create_dir_all(out).map_err(SessionError::io("create --out", out))?;
+    let replaced = other_run_files(out, config.resume, config.overwrite)?;
     let spec = &config.spec;
     let training = spec.scenarios;
     let heldout = ScenarioSet::heldout(training.seed, config.heldout);
@@ -178,6 +190,8 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                 "reinforce runs keep no checkpoint",
             ));
         }
+        crate::reinforce::check_settings(&config.settings)?;
+        claim_run_dir(out, &replaced)?;
         write_json(&out.join("task.json"), spec)?;
         let mut dir = RunDir::open(out, identity, None, config.progress)?;
         reinforce(
@@ -189,7 +203,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
             Some(&mut dir),
         )?
     } else {
-        let (optimizer, state, faulted, finished) = if config.resume {
+        let (optimizer, state, faulted, finished, seconds) = if config.resume {
             let checkpoint = Checkpoint::load(
                 &out.join(RunDir::CHECKPOINT),
                 &identity,
@@ -197,7 +211,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                 class.param_count(),
             )?;
             let c = checkpoint;
-            (c.optimizer, c.state, c.faulted, c.finished)
+            (c.optimizer, c.state, c.faulted, c.finished, c.seconds)
         } else {
             let optimizer = build_optimizer(
                 config.optimizer,
@@ -219,14 +233,17 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                 training.count,
                 &format!("--scenarios {} × {first_batch} candidates", training.count),
             )?;
-            (optimizer, RunState::new(), 0, None)
+            (optimizer, RunState::new(), 0, None, 0.0)
         };
+        claim_run_dir(out, &replaced)?;
         write_json(&out.join("task.json"), spec)?;
         match finished {
             // Resuming a finished run is idempotent: nothing is evaluated or appended.
-            Some(stop) => Trained::finished(class.clone(), state, faulted, stop, training.count),
+            Some(stop) => {
+                Trained::finished(class.clone(), state, faulted, stop, training.count, seconds)
+            }
             None => {
-                let resume_after = config.resume.then_some(state.iterations);
+                let resume_after = config.resume.then_some((state.iterations, seconds));
                 let mut dir = RunDir::open(out, identity, resume_after, config.progress)?;
                 optimize(
                     evaluator.as_mut(),
@@ -276,7 +293,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
         backend: backend.name,
         workers: backend.workers,
         worker_failures: evaluator.failures(),
-        policy: policy_path,
+        policy: policy_path.display().to_string(),
     };
     write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
@@ -298,12 +315,7 @@ impl std::fmt::Display for TrainSummary {
         write!(
             f,
             "{} evaluations in {} batches ({} rollouts), {:.2} s ({}); policy in {}",
-            self.evaluations,
-            self.iterations,
-            self.rollouts,
-            self.seconds,
-            self.stop,
-            self.policy.display()
+            self.evaluations, self.iterations, self.rollouts, self.seconds, self.stop, self.policy
         )
     }
 }
