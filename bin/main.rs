@@ -38,9 +38,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// Whether SIGINT and SIGTERM stop the command cleanly (a run after its checkpoint, a
-/// farm after removing its shared memory) rather than at once (a computation in
-/// process has nothing to clean up; a worker leaves it to its coordinator).
+/// Whether SIGINT and SIGTERM stop the command cleanly (a run after its checkpoint, a farm
+/// after removing its shared memory) rather than at once (nothing to clean up).
 fn stops_cleanly(command: &Command) -> bool {
     let farm = |o: &args::ObjectiveArgs| o.backend == pegasus_session::BackendKind::Farm;
     match command {

@@ -196,7 +196,7 @@ impl NelderMead {
             let improved = self.best_before_restart.is_none_or(|b| best > b);
             if self.restarts_done >= self.config.restarts || !improved {
                 self.converged = Some(format!(
-                    "converged: the simplex collapsed at V̂ = {best} after {} restarts",
+                    "converged: the simplex collapsed, its best vertex at V̂ = {best}, after {} restarts",
                     self.restarts_done
                 ));
                 return;
