@@ -160,6 +160,24 @@ fn backend(kind: BackendKind, workers: usize, farm: &FarmSettings) -> BackendSpe
 /// that drift of the machine's speed hits all of them alike), after a warm-up batch
 /// each; refuses to report if any backend's values differ from serial's.
 pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
+    for (flag, count, most) in [
+        ("--repeats", config.repeats, 100_000),
+        ("--round-trips", config.round_trips, 10_000_000),
+        ("--threads", config.threads, 4096),
+    ] {
+        if count > most {
+            return Err(SessionError::setting(
+                flag,
+                format!("must be at most {most}, not {count}"),
+            ));
+        }
+    }
+    if let Some(&workers) = config.farm_workers.iter().find(|&&w| w > 64) {
+        return Err(SessionError::setting(
+            "--farm-workers",
+            format!("must be at most 64 each, not {workers}"),
+        ));
+    }
     let spec = &config.spec;
     let scenarios = spec.scenarios;
     let mut specs = vec![

@@ -46,6 +46,9 @@ pub struct FarmSettings {
     pub spin: Duration,
 }
 
+/// The most threads or worker processes one backend may have.
+const MAX_THREADS: usize = 1024;
+
 /// The shortest stall timeout accepted: two of a computing worker's heartbeats.
 const MIN_STALL_SECONDS: f64 = 0.2;
 /// The longest stall timeout accepted: a day.
@@ -111,6 +114,12 @@ pub fn build_evaluator(
     spec: &TaskSpec,
     backend: &BackendSpec,
 ) -> Result<Box<dyn Evaluator>, SessionError> {
+    if backend.workers > MAX_THREADS {
+        return Err(SessionError::setting(
+            "--workers",
+            format!("must be at most {MAX_THREADS}, not {}", backend.workers),
+        ));
+    }
     // One rollout keeps its scenario's noise up to the horizon: a horizon of 2⁶⁴
     // steps must be refused here, not by the OOM killer.
     let task = pegasus_envs::build_task(spec)?;
