@@ -441,6 +441,11 @@ impl Drop for Tmpfs {
 
 #[test]
 fn a_full_disk_stops_the_run_at_once_naming_the_file_and_resume_finishes_it() {
+    if unsafe { libc::geteuid() } != 0 {
+        // CI runs as root; elsewhere this one test cannot mount its small disk.
+        eprintln!("a_full_disk_stops_the_run…: skipped, mounting a tmpfs needs root");
+        return;
+    }
     let dir = Scratch::new("full-disk");
     let args = |out: &str| {
         [
