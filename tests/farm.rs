@@ -15,12 +15,7 @@ const WOBBLY_CARTPOLE: &str = r#"{"kind": "linear", "input_dim": 4, "output_dim"
 
 /// Runs `pegasus args…` to completion and returns (stdout JSON, coordinator pid).
 fn run_farm(args: &[&str]) -> (serde_json::Value, u32) {
-    let child = pegasus()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn pegasus");
+    let child = crate::common::spawn(args);
     let pid = child.id();
     let output = finish(child, 120);
     assert!(
@@ -126,12 +121,7 @@ fn survives(name: &str, strike: impl FnOnce(u32)) {
     let reference = run_json(&training_args(&reference_out, "inproc"));
 
     let out = dir.join("struck");
-    let child = pegasus()
-        .args(training_args(&out, "farm"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn pegasus");
+    let child = crate::common::spawn(training_args(&out, "farm"));
     let coordinator = child.id();
     let history = format!("{out}/history.jsonl");
     let started = eventually(60.0, || {

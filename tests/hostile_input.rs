@@ -4,7 +4,6 @@
 //! an exit status of 1 or 2, or is survived; none panics.
 
 use std::io::Read;
-use std::process::Stdio;
 
 use crate::common::{
     Scratch, assert_no_farm_leftovers, assert_user_error, children_of, finish, number, pegasus,
@@ -194,12 +193,7 @@ fn closed_and_full_outputs_end_quietly_or_with_one_line() {
         ],
         vec!["envs"],
     ] {
-        let mut child = pegasus()
-            .args(&args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let mut child = crate::common::spawn(&args);
         let mut head = [0u8; 10];
         child.stdout.take().unwrap().read_exact(&mut head).unwrap();
         let output = child.wait_with_output().unwrap();
@@ -308,12 +302,7 @@ fn a_worker_killed_while_it_starts_is_replaced() {
         .map(String::from)
     };
     let reference = run_json(&args("inproc").each_ref().map(String::as_str));
-    let child = pegasus()
-        .args(args("farm"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = crate::common::spawn(args("farm"));
     let coordinator = child.id();
     // Kill the first worker as soon as it exists, before it can be ready.
     let mut killed = false;

@@ -176,15 +176,7 @@ fn a_training_run_killed_and_resumed_ends_with_the_uninterrupted_policy() {
 
     let mut resume = args(&struck);
     resume.push("--resume".into());
-    let output = finish(
-        pegasus()
-            .args(&resume)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-        120,
-    );
+    let output = finish(crate::common::spawn(&resume), 120);
     assert!(
         output.status.success(),
         "{}",

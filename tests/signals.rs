@@ -2,10 +2,8 @@
 //! workers stopped, shared memory removed, exit 130 or 143) and `--resume` finishes it
 //! as if nothing happened; Ctrl-Z and `fg` change nothing.
 
-use std::process::Stdio;
-
 use crate::common::{
-    Scratch, assert_no_farm_leftovers, children_of, eventually, finish, number, pegasus, run_json,
+    Scratch, assert_no_farm_leftovers, children_of, eventually, finish, number, run_json,
 };
 
 fn training_args(out: &str) -> Vec<String> {
@@ -46,12 +44,7 @@ fn stops_cleanly_on(signal: i32, exit_code: i32, name: &str) {
     );
 
     let out = dir.join("signalled");
-    let child = pegasus()
-        .args(training_args(&out))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn pegasus");
+    let child = crate::common::spawn(training_args(&out));
     let coordinator = child.id();
     let history = format!("{out}/history.jsonl");
     let under_way = eventually(60.0, || {
@@ -125,12 +118,7 @@ fn ctrl_z_and_fg_of_the_coordinator_change_nothing() {
         .map(String::from)
     };
     let reference = run_json(&args("inproc").each_ref().map(String::as_str));
-    let child = pegasus()
-        .args(args("farm"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn pegasus");
+    let child = crate::common::spawn(args("farm"));
     let coordinator = child.id() as i32;
     assert!(eventually(30.0, || children_of(coordinator as u32).len() == 2));
     for _ in 0..5 {

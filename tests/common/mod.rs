@@ -10,6 +10,17 @@ pub fn pegasus() -> Command {
     Command::new(env!("CARGO_BIN_EXE_pegasus"))
 }
 
+/// Starts `pegasus args…` with its stdout and stderr piped, for a test that signals
+/// it or its workers while it runs.
+pub fn spawn<S: AsRef<std::ffi::OsStr>>(args: impl IntoIterator<Item = S>) -> std::process::Child {
+    pegasus()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn pegasus")
+}
+
 /// Runs `pegasus args…` with `stdin` and returns its output.
 pub fn run_with_input(args: &[&str], stdin: &str) -> Output {
     let mut child = pegasus()
