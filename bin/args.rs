@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 use pegasus_core::PolicyKind;
-use pegasus_session::{BackendKind, OptimizerName};
+use pegasus_session::{BackendKind, FarmSettings, OptimizerName};
 
 /// PEGASUS policy search: fix the simulator's random numbers in advance, then optimize
 /// the now-deterministic averaged payoff, in process or on a farm of worker processes.
@@ -121,10 +121,10 @@ pub struct ObjectiveArgs {
 #[derive(Clone, Debug, Args)]
 pub struct FarmArgs {
     /// farm: seconds a busy worker may stay silent before it is replaced.
-    #[arg(long, value_name = "SECONDS", default_value_t = 2.0)]
+    #[arg(long, value_name = "SECONDS", default_value_t = FarmSettings::STALL_SECONDS)]
     pub stall_timeout: f64,
     /// farm: microseconds to busy-poll for an answer before blocking.
-    #[arg(long, value_name = "US", default_value_t = 50)]
+    #[arg(long, value_name = "US", default_value_t = FarmSettings::SPIN_US)]
     pub spin_us: u64,
 }
 

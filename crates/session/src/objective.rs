@@ -89,10 +89,15 @@ impl FarmSettings {
     pub fn new(program: PathBuf) -> FarmSettings {
         FarmSettings {
             program,
-            stall_timeout: Duration::from_secs(2),
-            spin: Duration::from_micros(50),
+            stall_timeout: Duration::from_secs_f64(Self::STALL_SECONDS),
+            spin: Duration::from_micros(Self::SPIN_US),
         }
     }
+
+    /// The default stall timeout, in seconds (`--stall-timeout`).
+    pub const STALL_SECONDS: f64 = 2.0;
+    /// The default spin before blocking, in µs (`--spin-us`).
+    pub const SPIN_US: u64 = 50;
 }
 
 /// A backend choice.
