@@ -204,7 +204,7 @@ fn worker_children() -> Vec<u32> {
 #[test]
 fn a_worker_killed_mid_batch_changes_no_bits() {
     let _one_farm_at_a_time = FARMS.lock().unwrap_or_else(|e| e.into_inner());
-    let spec = spec("cartpole", 3000);
+    let spec = spec("cartpole", 8000);
     let thetas: Vec<f64> = (0..4)
         .flat_map(|c| pegasus_envs::BALANCING_POLICY.map(|w| w * (1.0 + 0.01 * c as f64)))
         .collect();
