@@ -340,3 +340,39 @@ fn an_env_config_larger_than_an_argument_runs_on_the_farm_with_the_in_process_bi
     assert_eq!(payoff_bits(&farm), payoff_bits(&inproc));
     assert_eq!(farm["backend"], "farm");
 }
+
+/// As many workers as a large host has cores: 100 here (the limit is 256), with the
+/// in-process bits; more than 256 are refused.
+#[test]
+fn a_farm_of_100_workers_gives_the_in_process_bits() {
+    let dir = Scratch::new("farm-100");
+    let policy = dir.write("p.json", WOBBLY_CARTPOLE);
+    let args = |backend: &str, workers: &str| {
+        [
+            "eval",
+            "--env",
+            "cartpole",
+            "--policy",
+            &policy,
+            "--scenarios",
+            "1000",
+            "--seed",
+            "3",
+            "--backend",
+            backend,
+            "--workers",
+            workers,
+            "--payoffs",
+            "--json",
+        ]
+        .map(String::from)
+    };
+    let inproc = run_json(&args("inproc", "1").each_ref().map(String::as_str));
+    let (farm, _) = run_farm(&args("farm", "100").each_ref().map(String::as_str));
+    assert_eq!(farm["workers"], 100);
+    assert_eq!(payoff_bits(&farm), payoff_bits(&inproc));
+    assert_user_error(
+        crate::common::run(&args("farm", "257").each_ref().map(String::as_str)),
+        "at most 256 farm workers, not 257",
+    );
+}

@@ -428,10 +428,14 @@ impl Farm {
             .filter(|w| w.ready)
             .map(|w| w.slot)
             .collect();
+        // Each range in as many pieces as keeps the total at about one per ready
+        // worker (so a request never outgrows MAX_ASSIGNMENTS), dealt out in turn.
+        let pieces = (ready.len() / ranges.len().max(1)).max(1);
+        let mut turn = ready.iter().cycle();
         let mut assignments = Vec::new();
         for range in ranges {
             let len = (range.end - range.start) as usize;
-            for (piece, &slot) in slices(len, ready.len()).into_iter().zip(&ready) {
+            for (piece, &slot) in slices(len, pieces).into_iter().zip(&mut turn) {
                 assignments.push(Assignment {
                     slot,
                     reserved: 0,

@@ -24,10 +24,11 @@ use pegasus_core::{ScenarioSet, Split};
 
 /// Bumped whenever a header or the meaning of a field changes. A worker that speaks
 /// another version is refused at startup.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
-/// Most ranges one request can assign.
-pub const MAX_ASSIGNMENTS: usize = 64;
+/// Most ranges one request can assign, and so the most workers a farm can have: as
+/// many as a large host has cores.
+pub const MAX_ASSIGNMENTS: usize = 256;
 
 /// Longest error message a worker can send, in bytes.
 pub const MAX_MESSAGE: usize = 240;

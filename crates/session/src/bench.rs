@@ -172,10 +172,11 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
             ));
         }
     }
-    if let Some(&workers) = config.farm_workers.iter().find(|&&w| w > 64) {
+    let most = pegasus_farm::protocol::MAX_ASSIGNMENTS;
+    if let Some(&workers) = config.farm_workers.iter().find(|&&w| w > most) {
         return Err(SessionError::setting(
             "--farm-workers",
-            format!("must be at most 64 each, not {workers}"),
+            format!("must be at most {most} each, not {workers}"),
         ));
     }
     let spec = &config.spec;
