@@ -10,6 +10,8 @@ use crate::error::SessionError;
 /// Copies of a batch's table that can be alive at once: the gathered table, the
 /// pieces threads or workers computed, and the evaluation's own.
 const TABLE_COPIES: usize = 3;
+/// Tables up to this size are not checked against the available memory.
+const SMALL: usize = 64 << 20;
 
 /// Bytes of memory this machine has available (`MemAvailable`), or 8 GiB when the
 /// kernel does not say.
@@ -27,10 +29,15 @@ pub fn available_memory() -> usize {
 /// Refuses a batch of `rows` numbers per scenario over `scenarios` scenarios whose
 /// tables would not fit in half the available memory, naming the sizes.
 pub fn check_table_fits(rows: usize, scenarios: usize, what: &str) -> Result<(), SessionError> {
-    let available = available_memory();
     let needed = rows
         .checked_mul(scenarios)
         .and_then(|n| n.checked_mul(TABLE_COPIES * size_of::<f64>()));
+    // Small tables always fit: reading /proc/meminfo would cost more than a small
+    // farm batch's whole round trip.
+    if needed.is_some_and(|bytes| bytes <= SMALL) {
+        return Ok(());
+    }
+    let available = available_memory();
     match needed {
         Some(bytes) if bytes <= available / 2 => Ok(()),
         _ => Err(SessionError::TooLarge {
