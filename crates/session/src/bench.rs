@@ -247,6 +247,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
             }
         })
         .collect();
+    let dim = contenders[0].evaluator.task().dim();
     drop(contenders);
     let (serial, threads) = (rows[0].steps_per_second, rows[1].steps_per_second);
     for row in &mut rows {
@@ -277,17 +278,13 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
     Ok(BenchReport {
         env: spec.env.clone(),
         scenarios: scenarios.count,
-        candidates: config.thetas.len() / task_dim(spec)?,
+        candidates: config.thetas.len() / dim,
         horizon: spec.horizon,
         repeats: config.repeats,
         steps_per_batch,
         results: rows,
         empty_batch_round_trip: trips,
     })
-}
-
-fn task_dim(spec: &TaskSpec) -> Result<usize, SessionError> {
-    Ok(pegasus_envs::build_task(spec)?.dim())
 }
 
 impl std::fmt::Display for BenchReport {

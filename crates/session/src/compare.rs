@@ -130,19 +130,19 @@ fn rollouts_too_few(e: SessionError, which: OptimizerName, rollouts: usize) -> S
 }
 
 /// Runs each of `optimizers` from a zero θ with `rollouts` rollouts (PEGASUS ones:
-/// `rollouts / m` evaluations), and reports each on `heldout` held-out scenarios.
+/// `rollouts / m` evaluations), and reports each on `heldout_scenarios` held-out
+/// scenarios.
 pub fn compare(
     spec: &TaskSpec,
     backend: &BackendSpec,
     optimizers: &[OptimizerName],
     settings: &Hyperparameters,
     rollouts: usize,
-    heldout: usize,
+    heldout_scenarios: usize,
 ) -> Result<Comparison, SessionError> {
     let training = spec.scenarios;
     let m = training.count;
-    let heldout_count = heldout;
-    let heldout = ScenarioSet::heldout(training.seed, heldout);
+    let heldout = ScenarioSet::heldout(training.seed, heldout_scenarios);
     if rollouts < m && optimizers.iter().any(|o| *o != OptimizerName::Reinforce) {
         return Err(SessionError::setting(
             "--rollouts",
@@ -203,7 +203,7 @@ pub fn compare(
         env: spec.env.clone(),
         scenarios: m,
         seed: training.seed,
-        heldout_scenarios: heldout_count,
+        heldout_scenarios,
         rollout_budget: rollouts,
         results: rows,
     })
