@@ -10,11 +10,9 @@ use pegasus_session::{BackendKind, BackendSpec, FarmSettings, build_evaluator};
 
 /// Every backend under test, in one place; the first is the reference.
 fn backends() -> Vec<BackendSpec> {
-    vec![
-        backend(BackendKind::Inproc, 1),
-        backend(BackendKind::Inproc, 3),
-        backend(BackendKind::Farm, 2),
-    ]
+    let threads = (1..=3).map(|t| backend(BackendKind::Inproc, t));
+    let farms = (1..=4).map(|w| backend(BackendKind::Farm, w));
+    threads.chain(farms).collect()
 }
 
 fn backend(kind: BackendKind, workers: usize) -> BackendSpec {
@@ -60,12 +58,12 @@ fn bits(values: &[f64]) -> Vec<u64> {
     values.iter().map(|v| v.to_bits()).collect()
 }
 
-/// Values and every payoff of a batch, as bits.
+/// Values and standard errors of a batch, as bits.
 fn batch_bits(evaluator: &mut dyn Evaluator, scenarios: &ScenarioSet, thetas: &[f64]) -> Vec<u64> {
     let evaluation = evaluator.evaluate(scenarios, thetas).expect("evaluate");
     let mut all = bits(evaluation.values().expect("finite"));
     for c in 0..evaluation.candidates() {
-        all.extend(bits(evaluation.payoffs(c)));
+        all.push(evaluation.standard_error(c).map_or(0, f64::to_bits));
     }
     all
 }

@@ -39,11 +39,7 @@ fn sizes_that_do_not_fit_in_memory_are_refused_up_front() {
         ),
         (
             vec!["bench", "--scenarios", huge],
-            "of memory, more than half of the",
-        ),
-        (
-            vec!["bench", "--scenarios", "4294967297"],
-            "of memory, more than half of the",
+            "scenarios (2⁵³) a run can index",
         ),
         (
             vec![
@@ -57,7 +53,7 @@ fn sizes_that_do_not_fit_in_memory_are_refused_up_front() {
                 "--seed",
                 "1",
             ],
-            "of memory",
+            "scenarios (2⁵³) a run can index",
         ),
         (
             vec![

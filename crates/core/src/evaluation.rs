@@ -1,7 +1,9 @@
-//! The evaluator interface every backend implements, and the one reduction they share.
+//! The evaluator interface every backend implements; the reduction they share is
+//! [`crate::reduction`]'s.
 
 use std::ops::Range;
 
+use crate::reduction::{Reduced, TreeMerger};
 use crate::scenario::ScenarioSet;
 use crate::statistics::ObservationStatistics;
 use crate::task::Task;
@@ -53,9 +55,10 @@ impl Quantity {
 }
 
 /// A backend that computes V̂ for batches of candidates: in-process serial or threads,
-/// the iceoryx2 farm, MPI. A backend only computes tables ([`Evaluator::compute`]);
-/// the checks and the reductions are this trait's own methods, the same for every
-/// backend, so every backend gives the same f64s.
+/// the iceoryx2 farm, MPI. A backend only computes the tree nodes of a range of
+/// scenarios ([`Evaluator::compute_range`]); the checks and the reduction are this
+/// trait's own methods, the same for every backend, so every backend gives the same
+/// f64s.
 pub trait Evaluator {
     /// The task being evaluated.
     fn task(&self) -> &Task;
@@ -63,18 +66,37 @@ pub trait Evaluator {
     /// Backend name and parallelism, for reports.
     fn backend(&self) -> BackendInfo;
 
-    /// The `what` of every scenario of `scenarios` for the candidates `thetas`
-    /// (checked: a whole, non-zero number of candidates, a non-empty set), gathered
-    /// into one table, with the steps simulated.
+    /// Computes `what` on the scenarios `range` of `scenarios` for the candidates
+    /// `thetas` (checked by the caller: whole candidates, a non-empty set) and merges
+    /// the nodes into `into` (a tree over `scenarios`); returns the steps simulated.
+    /// `range`'s ends lie on the grid of [`crate::piece_level`]`(range, m, 1)`.
+    fn compute_range(
+        &mut self,
+        what: Quantity,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        range: Range<usize>,
+        into: &mut TreeMerger,
+    ) -> Result<u64, EvalError>;
+
+    /// The `what` of every scenario of `scenarios` for the candidates `thetas`,
+    /// reduced, with the steps simulated.
     fn compute(
         &mut self,
         what: Quantity,
         scenarios: &ScenarioSet,
         thetas: &[f64],
-    ) -> Result<(ScenarioTable, u64), EvalError>;
+    ) -> Result<(Reduced, u64), EvalError> {
+        let candidates = check_batch(self.task(), scenarios, thetas)?;
+        let m = scenarios.count;
+        let mut merger = TreeMerger::new(what.rows(self.task(), candidates), m as u64);
+        let steps = self.compute_range(what, scenarios, thetas, 0..m, &mut merger)?;
+        let root = merger.root().ok_or(EvalError::Incomplete)?;
+        Ok((Reduced::new(m as u64, root.to_vec()), steps))
+    }
 
     /// V̂ of each candidate in `thetas` (`K × dim` numbers, one candidate after another)
-    /// on `scenarios`, with every per-scenario payoff. An empty batch has no values.
+    /// on `scenarios`, with its standard error. An empty batch has no values.
     fn evaluate(
         &mut self,
         scenarios: &ScenarioSet,
@@ -82,14 +104,13 @@ pub trait Evaluator {
     ) -> Result<Evaluation, EvalError> {
         let candidates = check_batch(self.task(), scenarios, thetas)?;
         if candidates == 0 {
-            return Ok(Evaluation::from_payoffs(scenarios.count, Vec::new(), 0));
+            return Ok(Evaluation::from_reduced(
+                &Reduced::new(scenarios.count as u64, Vec::new()),
+                0,
+            ));
         }
-        let (table, steps) = self.compute(Quantity::Payoffs, scenarios, thetas)?;
-        Ok(Evaluation::from_payoffs(
-            scenarios.count,
-            table.into_inner(),
-            steps,
-        ))
+        let (reduced, steps) = self.compute(Quantity::Payoffs, scenarios, thetas)?;
+        Ok(Evaluation::from_reduced(&reduced, steps))
     }
 
     /// The statistics of the observations one candidate θ visits on `scenarios`,
@@ -101,12 +122,8 @@ pub trait Evaluator {
     ) -> Result<ObservationStatistics, EvalError> {
         check_candidate(self.task(), scenarios, theta)?;
         let n = self.task().policy().input_dim();
-        let (table, _) = self.compute(Quantity::ObservationStatistics, scenarios, theta)?;
-        Ok(ObservationStatistics::from_table(
-            n,
-            scenarios.count,
-            &table.into_inner(),
-        ))
+        let (reduced, _) = self.compute(Quantity::ObservationStatistics, scenarios, theta)?;
+        Ok(ObservationStatistics::from_reduced(n, &reduced))
     }
 
     /// Where the time of the last batch went, for backends that can tell.
@@ -124,7 +141,7 @@ pub trait Evaluator {
 /// the difference is the backend's overhead (messaging, waking, gathering).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct BatchTiming {
-    /// From sending the batch to having every payoff.
+    /// From sending the batch to having every result.
     pub wall: std::time::Duration,
     /// The longest a single worker computed.
     pub compute: std::time::Duration,
@@ -133,9 +150,9 @@ pub struct BatchTiming {
 /// A backend's name and how many threads or processes it uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BackendInfo {
-    /// `inproc`, `farm`, ...
+    /// `inproc`, `farm`, `mpi`.
     pub name: &'static str,
-    /// Threads (in-process) or worker processes (farm).
+    /// Threads (in-process), worker processes (farm) or ranks (mpi).
     pub workers: usize,
 }
 
@@ -154,6 +171,9 @@ pub enum EvalError {
     /// An empty scenario set.
     #[error("the scenario set is empty: at least 1 scenario is needed")]
     NoScenarios,
+    /// The backend returned without every scenario's result.
+    #[error("the backend returned before every scenario was computed")]
+    Incomplete,
     /// The backend failed (processes, shared memory, ...).
     #[error(transparent)]
     Backend(Box<dyn std::error::Error + Send + Sync>),
@@ -195,49 +215,6 @@ pub fn check_candidate(
     }
 }
 
-/// A table of `rows × m` numbers per scenario set (payoffs: one row per candidate;
-/// statistics: one row per sum), filled piece by piece from the contiguous ranges that
-/// threads or workers computed. Where a number lands depends only on its row and
-/// scenario, so the gathering order cannot change the table.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ScenarioTable {
-    rows: usize,
-    m: usize,
-    data: Vec<f64>,
-}
-
-impl ScenarioTable {
-    /// A zeroed table of `rows` rows over `m` scenarios.
-    pub fn new(rows: usize, m: usize) -> ScenarioTable {
-        ScenarioTable {
-            rows,
-            m,
-            data: vec![0.0; rows * m],
-        }
-    }
-
-    /// Stores `piece` (`rows × range.len()`, row-major) at the scenarios `range`.
-    ///
-    /// # Panics
-    /// If the piece does not fit: callers check pieces that come from outside.
-    pub fn put(&mut self, range: Range<usize>, piece: &[f64]) {
-        let len = range.len();
-        assert!(
-            range.end <= self.m && piece.len() == self.rows * len,
-            "piece size"
-        );
-        for r in 0..self.rows {
-            self.data[r * self.m + range.start..r * self.m + range.end]
-                .copy_from_slice(&piece[r * len..(r + 1) * len]);
-        }
-    }
-
-    /// The numbers, row-major.
-    pub fn into_inner(self) -> Vec<f64> {
-        self.data
-    }
-}
-
 /// A payoff that is NaN or ±∞: reported, never averaged in.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[error("candidate {candidate} has the non-finite payoff {payoff} on scenario {scenario}")]
@@ -250,45 +227,45 @@ pub struct Fault {
     pub payoff: f64,
 }
 
-/// The result of one batch: V̂ per candidate and the payoffs behind it.
+/// The result of one batch: V̂ per candidate and its standard error.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Evaluation {
-    scenarios: usize,
-    payoffs: Vec<f64>,
     values: Vec<f64>,
+    standard_errors: Vec<Option<f64>>,
     faults: Vec<Fault>,
     steps: u64,
 }
 
 impl Evaluation {
-    /// The reduction every backend uses: per candidate, the payoffs summed in scenario
-    /// order and divided by their count. `payoffs` is candidate-major,
-    /// `K × scenarios`. A candidate with a non-finite payoff gets no value; the first
-    /// such scenario is recorded as its [`Fault`].
-    pub fn from_payoffs(scenarios: usize, payoffs: Vec<f64>, steps: u64) -> Evaluation {
-        assert!(scenarios > 0 && payoffs.len().is_multiple_of(scenarios));
-        let mut values = Vec::with_capacity(payoffs.len() / scenarios);
-        let mut faults = Vec::new();
-        for (candidate, row) in payoffs.chunks_exact(scenarios).enumerate() {
-            match row.iter().position(|p| !p.is_finite()) {
-                Some(scenario) => {
-                    faults.push(Fault {
-                        candidate,
-                        scenario,
-                        payoff: row[scenario],
-                    });
-                    values.push(f64::NAN);
-                }
-                None => values.push(mean_in_order(row)),
-            }
-        }
+    /// The values of a batch's reduced payoffs (one row per candidate). A candidate
+    /// with a non-finite payoff gets no value; its first such scenario is recorded as
+    /// its [`Fault`].
+    pub fn from_reduced(reduced: &Reduced, steps: u64) -> Evaluation {
+        let candidates = reduced.rows();
+        let faults = (0..candidates)
+            .filter_map(|c| {
+                let (scenario, payoff) = reduced.cell(c).fault?;
+                Some(Fault {
+                    candidate: c,
+                    scenario: scenario as usize,
+                    payoff,
+                })
+            })
+            .collect();
         Evaluation {
-            scenarios,
-            payoffs,
-            values,
+            values: (0..candidates).map(|c| reduced.mean(c)).collect(),
+            standard_errors: (0..candidates).map(|c| reduced.standard_error(c)).collect(),
             faults,
             steps,
         }
+    }
+
+    /// The values of a whole table of payoffs (`K × scenarios`, candidate-major),
+    /// through the same reduction as every backend's.
+    pub fn from_payoffs(scenarios: usize, payoffs: Vec<f64>, steps: u64) -> Evaluation {
+        assert!(scenarios > 0 && payoffs.len().is_multiple_of(scenarios));
+        let rows = payoffs.len() / scenarios;
+        Evaluation::from_reduced(&Reduced::of_table(rows, scenarios as u64, &payoffs), steps)
     }
 
     /// V̂ of every candidate, or the first fault if any candidate has one.
@@ -318,28 +295,10 @@ impl Evaluation {
         self.values.len()
     }
 
-    /// Candidate `c`'s payoff on every scenario, in scenario order.
-    pub fn payoffs(&self, c: usize) -> &[f64] {
-        &self.payoffs[c * self.scenarios..(c + 1) * self.scenarios]
-    }
-
     /// The standard error of candidate `c`'s V̂ (the sample standard deviation of its
     /// payoffs over √m); `None` with fewer than two scenarios or with a fault.
     pub fn standard_error(&self, c: usize) -> Option<f64> {
-        let mean = self.values[c];
-        if self.scenarios < 2 || mean.is_nan() {
-            return None;
-        }
-        let m = self.scenarios as f64;
-        // Deviations scaled by the largest, so that payoffs near 1e154 and beyond do
-        // not overflow when squared.
-        let deviations = || self.payoffs(c).iter().map(|p| (p - mean).abs());
-        let scale = deviations().fold(0.0, f64::max);
-        if scale == 0.0 || !scale.is_finite() {
-            return Some(scale);
-        }
-        let squares: f64 = deviations().map(|d| (d / scale) * (d / scale)).sum();
-        Some(scale * (squares / (m - 1.0)).sqrt() / m.sqrt())
+        self.standard_errors[c]
     }
 
     /// Steps simulated for the whole batch.
@@ -348,21 +307,12 @@ impl Evaluation {
     }
 }
 
-/// The mean of `values`, summed strictly in order: the order is part of the invariant.
-fn mean_in_order(values: &[f64]) -> f64 {
-    let mut total = 0.0;
-    for v in values {
-        total += v;
-    }
-    total / values.len() as f64
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn reduces_in_scenario_order_and_reports_faults() {
+    fn reports_faults_and_values() {
         let payoffs = vec![1.0, 2.0, 3.0, 1.0, f64::INFINITY, f64::NAN];
         let evaluation = Evaluation::from_payoffs(3, payoffs, 6);
         assert_eq!(evaluation.candidates(), 2);
@@ -381,18 +331,11 @@ mod tests {
     }
 
     #[test]
-    fn the_standard_error_of_huge_payoffs_is_finite() {
-        let evaluation = Evaluation::from_payoffs(2, vec![1e154, -1e154], 0);
-        let se = evaluation.standard_error(0).unwrap();
-        assert!((se / 1e154 - 1.0).abs() < 1e-12, "{se}");
-        let evaluation = Evaluation::from_payoffs(2, vec![1e300, -1e300], 0);
-        assert!(evaluation.standard_error(0).unwrap().is_finite());
-    }
-
-    #[test]
-    fn the_order_of_summation_is_fixed() {
-        // 1e16 + 1 + 1 − 1e16 is 0 summed left to right, 2 in another order.
+    fn the_order_of_summation_is_the_tree_s() {
+        // Pairwise: (1e16 + 1) + (1 − 1e16) is 0 in f64; (1e16 − 1e16) + 2 would be 2.
         let evaluation = Evaluation::from_payoffs(4, vec![1e16, 1.0, 1.0, -1e16], 0);
         assert_eq!(evaluation.values().unwrap()[0], 0.0);
+        let evaluation = Evaluation::from_payoffs(4, vec![1e16, -1e16, 1.0, 1.0], 0);
+        assert_eq!(evaluation.values().unwrap()[0], 0.5);
     }
 }

@@ -12,8 +12,8 @@
 //! - [`Task`]: simulator + policy class + [`Horizon`]; [`Task::payoffs`] is the one
 //!   code path that computes payoffs, for every backend.
 //! - [`TaskSpec`]: the task as data, the one message every worker and rank receives.
-//! - [`Evaluator`]: the backend interface; [`Evaluation::from_payoffs`] is the one
-//!   reduction (in scenario order), so every backend gives the same bits.
+//! - [`Evaluator`]: the backend interface; [`reduction`] is the one reduction (a fixed
+//!   binary tree over the scenarios), so every backend gives the same bits.
 //!
 //! ```
 //! use std::sync::Arc;
@@ -59,8 +59,10 @@
 mod evaluation;
 mod normal;
 mod policy;
+pub mod reduction;
 mod rollout;
 mod scenario;
+pub mod schedule;
 mod simulator;
 mod spec;
 mod statistics;
@@ -68,13 +70,17 @@ mod stop;
 mod task;
 
 pub use evaluation::{
-    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, Fault, Quantity, ScenarioTable,
-    check_batch, check_candidate,
+    BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, Fault, Quantity, check_batch,
+    check_candidate,
 };
 pub use normal::standard_normal_quantile;
 pub use policy::{PolicyClass, PolicyError, PolicyFile, PolicyKind, StepView, logistic, softmax};
+pub use reduction::{Cell, NodeId, Reduced, TreeMerger, piece_level, pieces};
 pub use rollout::{Episode, Horizon, Workspace, rollout, rollout_observed};
-pub use scenario::{Channel, Draws, NoiseTape, ScenarioNoise, ScenarioSet, Split, slices};
+pub use scenario::{
+    Channel, Draws, MAX_SCENARIOS, NoiseTape, ScenarioNoise, ScenarioSet, Split, slices,
+};
+pub use schedule::PieceQueues;
 pub use simulator::{
     ActionSpace, InputError, Payoff, Simulator, Transition, validate_action, validate_state_numbers,
 };

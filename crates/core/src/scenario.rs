@@ -215,6 +215,10 @@ impl ScenarioSet {
     }
 }
 
+/// The most scenarios a set may hold: every index is then an exact f64, as the
+/// reduction's partial results carry them.
+pub const MAX_SCENARIOS: usize = 1 << 53;
+
 /// `count` scenarios cut into `parts` contiguous slices whose sizes differ by at most
 /// one; the slices of backends and workers. Empty slices are left out.
 pub fn slices(count: usize, parts: usize) -> Vec<Range<usize>> {

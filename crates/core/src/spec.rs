@@ -82,6 +82,15 @@ impl TaskSpec {
         if self.scenarios.count == 0 {
             return invalid("scenarios", "must hold at least 1 scenario".into());
         }
+        if self.scenarios.count > crate::MAX_SCENARIOS {
+            return invalid(
+                "scenarios",
+                format!(
+                    "must hold at most 2⁵³ scenarios, not {}",
+                    self.scenarios.count
+                ),
+            );
+        }
         Ok(())
     }
 

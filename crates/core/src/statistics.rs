@@ -1,9 +1,10 @@
 //! Statistics of the observations a policy visits (ARS V2 normalizes by them),
-//! computed per scenario and reduced in scenario order, so that every backend gives
+//! computed per scenario and reduced along the scenario tree, so that every backend gives
 //! the same bits.
 
 use std::ops::Range;
 
+use crate::reduction::Reduced;
 use crate::scenario::ScenarioSet;
 use crate::task::Task;
 
@@ -25,21 +26,13 @@ impl ObservationStatistics {
         1 + 2 * n
     }
 
-    /// The one reduction: each row of a `rows(n) × m` table (see
-    /// [`Task::observation_statistics`]) summed in scenario order.
-    pub fn from_table(n: usize, m: usize, table: &[f64]) -> ObservationStatistics {
-        assert_eq!(table.len(), Self::rows(n) * m, "statistics table size");
-        let row_sum = |r: usize| {
-            let mut total = 0.0;
-            for x in &table[r * m..(r + 1) * m] {
-                total += x;
-            }
-            total
-        };
+    /// The statistics from the reduced rows (see [`Task::observation_statistics`]).
+    pub fn from_reduced(n: usize, reduced: &Reduced) -> ObservationStatistics {
+        assert_eq!(reduced.rows(), Self::rows(n), "statistics rows");
         ObservationStatistics {
-            count: row_sum(0),
-            sum: (1..=n).map(row_sum).collect(),
-            sum_squares: (n + 1..=2 * n).map(row_sum).collect(),
+            count: reduced.sum(0),
+            sum: (1..=n).map(|r| reduced.sum(r)).collect(),
+            sum_squares: (n + 1..=2 * n).map(|r| reduced.sum(r)).collect(),
         }
     }
 }

@@ -1,8 +1,11 @@
 //! The coordinator: starts worker processes, hands each its task spec through shared
-//! memory and a contiguous slice of the scenarios for every batch, gathers their
-//! results, and re-runs the slices of workers that die or hang.
+//! memory, deals out every batch's pieces (each worker its own share first, then
+//! pieces taken over from the slowest), merges the tree nodes that come back, and
+//! gives the pieces of workers that die or hang to the others.
 
+use std::collections::HashMap;
 use std::ffi::OsString;
+use std::ops::Range;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -14,15 +17,16 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use pegasus_core::reduction::CELL_WIRE;
 use pegasus_core::{
-    BackendInfo, BatchTiming, EvalError, Evaluator, Quantity, ScenarioSet, ScenarioTable, Task,
-    TaskSpec, check_batch, slices,
+    BackendInfo, BatchTiming, Cell, EvalError, Evaluator, NodeId, PieceQueues, Quantity,
+    ScenarioSet, Task, TaskSpec, TreeMerger, check_batch, piece_level, pieces, slices,
 };
 
 use crate::error::FarmError;
 use crate::protocol::{
-    Assignment, MAX_ASSIGNMENTS, PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader,
-    ResultKind, TaskHeader, probe_payoffs,
+    Assignment, MAX_ASSIGNMENTS, PROTOCOL_VERSION, REVOKE, RequestHeader, RequestKind,
+    ResultHeader, ResultKind, TaskHeader, probe_payoffs,
 };
 use crate::run_space::RunSpace;
 use crate::services::{Services, spin_then_block};
@@ -383,6 +387,7 @@ impl Farm {
         &mut self,
         kind: RequestKind,
         batch_id: u64,
+        piece_level: u32,
         scenarios: &ScenarioSet,
         thetas: &[f64],
         assignments: &[Assignment],
@@ -401,6 +406,7 @@ impl Farm {
             assignment_count: assignments.len() as u32,
             candidates: (thetas.len() / self.task.dim().max(1)) as u64,
             dim: self.task.dim() as u64,
+            piece_level,
             ..RequestHeader::default()
         };
         header.set_scenarios(scenarios);
@@ -418,33 +424,6 @@ impl Farm {
             .notify()
             .map_err(|e| FarmError::ipc("wake the workers", e))?;
         Ok(())
-    }
-
-    /// Ranges split evenly over the ready workers, in slot order.
-    fn assign(&self, ranges: &[std::ops::Range<u64>]) -> Vec<Assignment> {
-        let ready: Vec<u32> = self
-            .workers
-            .iter()
-            .filter(|w| w.ready)
-            .map(|w| w.slot)
-            .collect();
-        // Each range in as many pieces as keeps the total at about one per ready
-        // worker (so a request never outgrows MAX_ASSIGNMENTS), dealt out in turn.
-        let pieces = (ready.len() / ranges.len().max(1)).max(1);
-        let mut turn = ready.iter().cycle();
-        let mut assignments = Vec::new();
-        for range in ranges {
-            let len = (range.end - range.start) as usize;
-            for (piece, &slot) in slices(len, pieces).into_iter().zip(&mut turn) {
-                assignments.push(Assignment {
-                    slot,
-                    reserved: 0,
-                    start: range.start + piece.start as u64,
-                    end: range.start + piece.end as u64,
-                });
-            }
-        }
-        assignments
     }
 
     /// Finds workers that died or hung, kills and replaces them, and returns the
@@ -511,137 +490,252 @@ impl Farm {
         dead
     }
 
-    /// One request through the workers: every scenario's `rows` numbers (a batch's
-    /// payoffs, or one candidate's observation statistics), gathered into a table,
-    /// with the steps simulated.
-    fn run_request(
+    /// One batch through the workers: the `rows` numbers of every scenario of `range`
+    /// (a batch's payoffs, or one candidate's observation statistics), computed piece
+    /// by piece and merged into `into`; returns the steps simulated.
+    ///
+    /// Every ready worker is dealt its share of the pieces; whenever one has none
+    /// left, it takes over the back half of the unstarted pieces of the one with the
+    /// most (a request that revokes them from that worker and gives them to it). The
+    /// pieces of a worker that dies or hangs go to the others.
+    #[allow(clippy::too_many_arguments)]
+    fn run_batch(
         &mut self,
         kind: RequestKind,
         scenarios: &ScenarioSet,
         thetas: &[f64],
         rows: usize,
-    ) -> Result<(ScenarioTable, u64), FarmError> {
+        range: Range<u64>,
+        into: &mut TreeMerger,
+    ) -> Result<u64, FarmError> {
         let expected = match kind {
             RequestKind::Statistics => ResultKind::Statistics,
             _ => ResultKind::Payoffs,
         };
-        let m = scenarios.count;
+        let m = scenarios.count as u64;
         self.stats.batches += 1;
         let batch_id = self.stats.batches;
         let started = Instant::now();
-        let mut table = ScenarioTable::new(rows, m);
+        let mut slots: Vec<u32> = self.ready_slots();
+        let level = piece_level(&range, m, slots.len());
+        let all = pieces(&range, level);
+        let mut queues = PieceQueues::new(all.clone(), slots.len().max(1));
+        let mut orphaned = Vec::new();
+        if slots.is_empty() {
+            slots.push(u32::MAX); // nobody: everything waits for a worker to be ready
+            orphaned = queues.take_all(0);
+        }
+        let mut done = vec![false; (all.end - all.start) as usize];
+        let mut left = done.len();
         let mut steps = 0u64;
-        let mut compute = Duration::ZERO;
-        let whole = 0..m as u64;
-        let mut outstanding = self.assign(std::slice::from_ref(&whole));
-        let mut orphaned: Vec<std::ops::Range<u64>> = Vec::new();
-        for worker in self.workers.iter_mut().filter(|w| w.ready) {
-            worker.last_heard = Instant::now();
-        }
-        if outstanding.is_empty() {
-            orphaned.push(0..m as u64);
-        } else {
-            self.publish(kind, batch_id, scenarios, thetas, &outstanding)?;
-        }
+        let mut computing: HashMap<u32, Duration> = HashMap::new();
+        let grid = Grid {
+            level,
+            m,
+            end: range.end,
+        };
+        let mut outgoing: Vec<Assignment> = (0..queues.workers())
+            .flat_map(|w| {
+                queues
+                    .queue(w)
+                    .map(move |p| (w, p.clone()))
+                    .collect::<Vec<_>>()
+            })
+            .filter(|(w, _)| slots[*w] != u32::MAX)
+            .map(|(w, p)| grid.assignment(slots[w], 0, &p))
+            .collect();
+        self.heard_now(&slots);
         let spin = self.options.spin;
         loop {
+            if !outgoing.is_empty() {
+                let chunks: Vec<Vec<Assignment>> = outgoing
+                    .chunks(MAX_ASSIGNMENTS)
+                    .map(<[_]>::to_vec)
+                    .collect();
+                for chunk in chunks {
+                    self.publish(kind, batch_id, level, scenarios, thetas, &chunk)?;
+                }
+                outgoing.clear();
+            }
             let mut deliver = |kind: ResultKind,
                                header: &ResultHeader,
                                numbers: &[f64]|
              -> Result<(), FarmError> {
-                let Some(position) = answered(
-                    &outstanding,
-                    expected,
-                    kind,
-                    batch_id,
-                    rows,
-                    header,
-                    numbers.len(),
-                )?
+                let Some((piece, cells)) =
+                    accept(expected, kind, batch_id, rows, &grid, &all, header, numbers)?
                 else {
-                    return Ok(()); // a late answer to a range given to someone else
+                    return Ok(()); // a stray result of another batch or kind
                 };
-                let (start, end) = (header.start as usize, header.end as usize);
-                table.put(start..end, numbers);
+                let seen = &mut done[(piece - all.start) as usize];
+                if *seen {
+                    return Ok(()); // computed twice (taken over as it finished)
+                }
+                *seen = true;
+                left -= 1;
+                into.insert(
+                    NodeId {
+                        level,
+                        index: piece,
+                    },
+                    cells,
+                )
+                .map_err(|e| FarmError::Worker {
+                    slot: header.slot,
+                    message: e.to_string(),
+                })?;
+                queues.complete(piece);
                 steps += header.steps;
-                compute = compute.max(Duration::from_nanos(header.compute_nanos));
-                outstanding.swap_remove(position);
+                *computing.entry(header.slot).or_default() +=
+                    Duration::from_nanos(header.compute_nanos);
                 Ok(())
             };
             self.drain(&mut deliver)?;
-            if outstanding.is_empty() && orphaned.is_empty() {
+            if left == 0 {
                 break;
             }
-            let busy: Vec<u32> = outstanding.iter().map(|a| a.slot).collect();
-            for slot in self.reap(&busy)? {
-                outstanding.retain(|a| {
-                    let lost = a.slot == slot;
-                    if lost {
-                        orphaned.push(a.start..a.end);
-                    }
-                    !lost
-                });
-            }
-            if !orphaned.is_empty() && self.workers.iter().any(|w| w.ready) {
-                let recovery = self.assign(&orphaned);
-                orphaned.clear();
-                for worker in self
-                    .workers
-                    .iter_mut()
-                    .filter(|w| recovery.iter().any(|a| a.slot == w.slot))
-                {
-                    worker.last_heard = Instant::now();
+            // Workers that became ready during the batch join it.
+            for slot in self.ready_slots() {
+                if !slots.contains(&slot) {
+                    slots.push(slot);
+                    queues.add_worker();
                 }
-                self.publish(kind, batch_id, scenarios, thetas, &recovery)?;
-                self.stats.recoveries += 1;
-                outstanding.extend(recovery);
+            }
+            let busy: Vec<u32> = (0..slots.len())
+                .filter(|&w| queues.remaining(w) > 0)
+                .map(|w| slots[w])
+                .collect();
+            for slot in self.reap(&busy)? {
+                if let Some(w) = slots.iter().position(|&s| s == slot) {
+                    orphaned.extend(queues.take_all(w));
+                    slots[w] = u32::MAX;
+                }
+            }
+            let live: Vec<usize> = (0..slots.len()).filter(|&w| slots[w] != u32::MAX).collect();
+            if !live.is_empty() {
+                for orphan in orphaned.drain(..) {
+                    let count = (orphan.end - orphan.start) as usize;
+                    for (&w, share) in live.iter().zip(slices(count, live.len())) {
+                        let share =
+                            orphan.start + share.start as u64..orphan.start + share.end as u64;
+                        outgoing.push(grid.assignment(slots[w], 0, &share));
+                        queues.give(w, share);
+                    }
+                    self.stats.recoveries += 1;
+                }
+                for &thief in &live {
+                    if queues.remaining(thief) > 0 {
+                        continue;
+                    }
+                    let Some(steal) = queues.steal(thief, true) else {
+                        continue;
+                    };
+                    outgoing.push(grid.assignment(slots[steal.victim], REVOKE, &steal.pieces));
+                    outgoing.push(grid.assignment(slots[thief], 0, &steal.pieces));
+                }
+                let given: Vec<u32> = outgoing.iter().map(|a| a.slot).collect();
+                self.heard_now(&given);
             }
             if let Some(signal) = pegasus_core::stop_requested() {
                 return Err(FarmError::Interrupted(signal));
             }
-            let arrived = || self.results.has_samples().unwrap_or(true);
-            spin_then_block(&self.woken, spin, TICK, arrived)?;
+            if outgoing.is_empty() {
+                let arrived = || self.results.has_samples().unwrap_or(true);
+                spin_then_block(&self.woken, spin, TICK, arrived)?;
+            }
         }
         self.stats.last_timing = BatchTiming {
             wall: started.elapsed(),
-            compute,
+            compute: computing.values().copied().max().unwrap_or_default(),
         };
-        Ok((table, steps))
+        Ok(steps)
+    }
+
+    /// Slots of the workers that are ready, in slot order.
+    fn ready_slots(&self) -> Vec<u32> {
+        self.workers
+            .iter()
+            .filter(|w| w.ready)
+            .map(|w| w.slot)
+            .collect()
+    }
+
+    /// Starts the silence clock of `slots` afresh: they were just given work.
+    fn heard_now(&mut self, slots: &[u32]) {
+        for worker in self.workers.iter_mut().filter(|w| slots.contains(&w.slot)) {
+            worker.last_heard = Instant::now();
+        }
     }
 }
 
-/// Which of the `outstanding` assignments a result of `kind` answers: `None` for a
-/// stray or late one (another batch, another range, another kind), an error for one
-/// that answers an assignment with the wrong amount of numbers. A result accepted here
-/// fits its place in the table: its range is one we assigned, its numbers
-/// `rows × len`.
-fn answered(
-    outstanding: &[Assignment],
+/// The piece grid of one batch.
+struct Grid {
+    level: u32,
+    m: u64,
+    /// Where the batch's range ends (`m`, or a multiple of the piece size).
+    end: u64,
+}
+
+impl Grid {
+    /// The scenarios of the pieces `pieces`.
+    fn scenarios(&self, pieces: &Range<u64>) -> Range<u64> {
+        pieces.start << self.level..(pieces.end << self.level).min(self.end).min(self.m)
+    }
+
+    fn assignment(&self, slot: u32, flags: u32, pieces: &Range<u64>) -> Assignment {
+        let scenarios = self.scenarios(pieces);
+        Assignment {
+            slot,
+            flags,
+            start: scenarios.start,
+            end: scenarios.end,
+        }
+    }
+}
+
+/// The piece and cells a result of `kind` carries: `None` for a stray one (another
+/// batch or kind), an error for one of this batch that does not fit it (a piece off
+/// the grid, the wrong number of rows or numbers, numbers that are no cells).
+#[allow(clippy::too_many_arguments)]
+fn accept(
     expected: ResultKind,
     kind: ResultKind,
     batch_id: u64,
     rows: usize,
+    grid: &Grid,
+    all: &Range<u64>,
     header: &ResultHeader,
-    numbers: usize,
-) -> Result<Option<usize>, FarmError> {
-    let position = outstanding.iter().position(|a| {
-        kind == expected
-            && header.batch_id == batch_id
-            && a.slot == header.slot
-            && a.start == header.start
-            && a.end == header.end
-    });
-    let Some(position) = position else {
+    numbers: &[f64],
+) -> Result<Option<(u64, Vec<Cell>)>, FarmError> {
+    if kind != expected || header.batch_id != batch_id {
         return Ok(None);
-    };
-    let len = (header.end - header.start) as usize;
-    if Some(numbers) != rows.checked_mul(len) || header.rows != rows as u64 {
-        return Err(FarmError::Worker {
-            slot: header.slot,
-            message: format!("sent {numbers} numbers for {rows} × {len}"),
-        });
     }
-    Ok(Some(position))
+    let bad = |message: String| FarmError::Worker {
+        slot: header.slot,
+        message,
+    };
+    let piece = header.start >> grid.level;
+    if !all.contains(&piece)
+        || header.start != piece << grid.level
+        || grid.scenarios(&(piece..piece + 1)).end != header.end
+    {
+        return Err(bad(format!(
+            "sent the scenarios {}..{}, which are no piece of the batch",
+            header.start, header.end
+        )));
+    }
+    if header.rows != rows as u64 || Some(numbers.len()) != rows.checked_mul(CELL_WIRE) {
+        return Err(bad(format!(
+            "sent {} numbers in {} rows for {rows} rows",
+            numbers.len(),
+            header.rows
+        )));
+    }
+    let cells: Option<Vec<Cell>> = numbers
+        .chunks_exact(CELL_WIRE)
+        .map(Cell::from_wire)
+        .collect();
+    let cells = cells.ok_or_else(|| bad("sent numbers that are no partial results".into()))?;
+    Ok(Some((piece, cells)))
 }
 
 impl Evaluator for Farm {
@@ -656,19 +750,22 @@ impl Evaluator for Farm {
         }
     }
 
-    fn compute(
+    fn compute_range(
         &mut self,
         what: Quantity,
         scenarios: &ScenarioSet,
         thetas: &[f64],
-    ) -> Result<(ScenarioTable, u64), EvalError> {
+        range: std::ops::Range<usize>,
+        into: &mut TreeMerger,
+    ) -> Result<u64, EvalError> {
         let candidates = check_batch(&self.task, scenarios, thetas)?;
         let rows = what.rows(&self.task, candidates);
         let kind = match what {
             Quantity::Payoffs => RequestKind::Evaluate,
             Quantity::ObservationStatistics => RequestKind::Statistics,
         };
-        self.run_request(kind, scenarios, thetas, rows)
+        let range = range.start as u64..range.end as u64;
+        self.run_batch(kind, scenarios, thetas, rows, range, into)
             .map_err(|e| EvalError::Backend(Box::new(e)))
     }
 
@@ -684,7 +781,7 @@ impl Evaluator for Farm {
 impl Drop for Farm {
     fn drop(&mut self) {
         let stop = ScenarioSet::training(0, 0);
-        let _ = self.publish(RequestKind::Stop, 0, &stop, &[], &[]);
+        let _ = self.publish(RequestKind::Stop, 0, 0, &stop, &[], &[]);
         let deadline = Instant::now() + STOP_GRACE;
         while Instant::now() < deadline
             && self
@@ -710,26 +807,24 @@ mod tests {
         #![proptest_config(ProptestConfig::with_cases(512))]
 
         /// Arbitrary result headers never panic the coordinator, and one it accepts
-        /// always fits the table.
+        /// is a piece of the batch with one cell per row.
         #[test]
         fn arbitrary_result_headers_are_accepted_only_where_they_fit(
-            slot in 0u32..4, start in 0u64..40, end in 0u64..40, batch in 0u64..3,
-            header_rows in 0u64..6, numbers in 0usize..200, kind in 1u32..8,
-            rows in 1usize..5, m in 1usize..40,
+            start in 0u64..40, end in 0u64..40, batch in 0u64..3,
+            header_rows in 0u64..6, numbers in 0usize..40, kind in 1u32..8,
+            rows in 1usize..5, m in 1u64..40, level in 0u32..4,
         ) {
-            let outstanding: Vec<Assignment> = slices(m, 3)
-                .into_iter()
-                .enumerate()
-                .map(|(i, r)| Assignment { slot: i as u32, reserved: 0, start: r.start as u64, end: r.end as u64 })
-                .collect();
-            let header = ResultHeader { slot, start, end, batch_id: batch, rows: header_rows, ..ResultHeader::default() };
+            let grid = Grid { level, m, end: m };
+            let all = pieces(&(0..m), level);
+            let header = ResultHeader { start, end, batch_id: batch, rows: header_rows, ..ResultHeader::default() };
             let Ok(kind) = ResultKind::try_from(kind) else { return Ok(()) };
-            if let Ok(Some(p)) = answered(&outstanding, ResultKind::Payoffs, kind, 1, rows, &header, numbers) {
-                let a = outstanding[p];
-                prop_assert!(a.start < a.end && a.end as usize <= m);
-                prop_assert_eq!(numbers, rows * (a.end - a.start) as usize);
-                let mut table = ScenarioTable::new(rows, m);
-                table.put(a.start as usize..a.end as usize, &vec![1.0; numbers]);
+            let payload: Vec<f64> = (0..numbers).map(|i| if i % 4 == 2 { -1.0 } else { 0.5 }).collect();
+            if let Ok(Some((piece, cells))) = accept(ResultKind::Payoffs, kind, 1, rows, &grid, &all, &header, &payload) {
+                prop_assert!(all.contains(&piece));
+                prop_assert_eq!(cells.len(), rows);
+                let mut merger = TreeMerger::new(rows, m);
+                let id = NodeId { level, index: piece };
+                prop_assert!(merger.insert(id, cells).is_ok());
             }
         }
     }

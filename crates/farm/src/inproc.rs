@@ -1,14 +1,17 @@
-//! The in-process backend: the scenarios cut into one contiguous slice per thread.
+//! The in-process backend: the scenarios cut into pieces that threads take on demand,
+//! each its own contiguous share first.
 
 use std::ops::Range;
+use std::sync::Mutex;
 
+use pegasus_core::reduction::{Node, reduce};
 use pegasus_core::{
-    BackendInfo, EvalError, Evaluator, NoiseCache, Quantity, ScenarioSet, ScenarioTable, Task,
-    check_batch, slices,
+    BackendInfo, EvalError, Evaluator, NodeId, NoiseCache, PieceQueues, Quantity,
+    ScenarioSet, Task, TreeMerger, check_batch, piece_level, pieces,
 };
 
 /// Evaluates batches on the calling thread (`threads = 1`) or on scoped threads,
-/// each owning one contiguous slice of the scenarios and its noise cache.
+/// each with its noise cache, scheduled by [`PieceQueues`].
 #[derive(Debug)]
 pub struct InProcess {
     task: Task,
@@ -43,38 +46,58 @@ impl Evaluator for InProcess {
         }
     }
 
-    fn compute(
+    fn compute_range(
         &mut self,
         what: Quantity,
         scenarios: &ScenarioSet,
         thetas: &[f64],
-    ) -> Result<(ScenarioTable, u64), EvalError> {
+        range: Range<usize>,
+        into: &mut TreeMerger,
+    ) -> Result<u64, EvalError> {
         let candidates = check_batch(&self.task, scenarios, thetas)?;
-        let m = scenarios.count;
+        let m = scenarios.count as u64;
         let rows = what.rows(&self.task, candidates);
+        let range = range.start as u64..range.end as u64;
+        let level = piece_level(&range, m, self.threads);
+        let queues = Mutex::new(PieceQueues::new(pieces(&range, level), self.threads));
         let task = &self.task;
-        let work = |range: Range<usize>, cache: &mut NoiseCache| {
-            let mut out = vec![0.0; rows * range.len()];
-            let steps = what.compute(
-                task,
-                scenarios,
-                thetas,
-                range.clone(),
-                cache,
-                &mut out,
-                &mut || {},
-            );
-            (range, out, steps)
+        let queues = &queues;
+        let work = |thread: usize, cache: &mut NoiseCache| {
+            let mut nodes = Vec::new();
+            let mut values = Vec::new();
+            let mut steps = 0;
+            loop {
+                let next = queues.lock().map(|mut q| q.next(thread));
+                let Ok(Some(index)) = next else {
+                    break;
+                };
+                let id = NodeId { level, index };
+                let span = id.range(m);
+                let span = span.start as usize..span.end as usize;
+                values.clear();
+                values.resize(rows * span.len(), 0.0);
+                steps += what.compute(
+                    task,
+                    scenarios,
+                    thetas,
+                    span.clone(),
+                    cache,
+                    &mut values,
+                    &mut || {},
+                );
+                nodes.push((id, reduce(&values, rows, span.start as u64, id, m)));
+            }
+            (nodes, steps)
         };
-        let ranges = slices(m, self.threads);
-        let parts: Vec<(Range<usize>, Vec<f64>, u64)> = if ranges.len() == 1 {
-            vec![work(ranges[0].clone(), &mut self.caches[0])]
+        let parts: Vec<(Vec<Node>, u64)> = if self.threads == 1 {
+            vec![work(0, &mut self.caches[0])]
         } else {
             std::thread::scope(|scope| {
-                let handles: Vec<_> = ranges
-                    .into_iter()
-                    .zip(self.caches.iter_mut())
-                    .map(|(range, cache)| scope.spawn(move || work(range, cache)))
+                let handles: Vec<_> = self
+                    .caches
+                    .iter_mut()
+                    .enumerate()
+                    .map(|(thread, cache)| scope.spawn(move || work(thread, cache)))
                     .collect();
                 handles
                     .into_iter()
@@ -82,12 +105,14 @@ impl Evaluator for InProcess {
                     .collect()
             })
         };
-        let mut table = ScenarioTable::new(rows, m);
         let mut steps = 0;
-        for (range, piece, part_steps) in parts {
-            table.put(range, &piece);
+        for (nodes, part_steps) in parts {
+            for (id, cells) in nodes {
+                into.insert(id, cells)
+                    .map_err(|e| EvalError::Backend(Box::new(e)))?;
+            }
             steps += part_steps;
         }
-        Ok((table, steps))
+        Ok(steps)
     }
 }

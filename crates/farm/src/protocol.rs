@@ -6,11 +6,14 @@
 //!   JSON bytes (`pegasus_core::TaskSpec`) and the worker's settings, published each
 //!   time a worker announces itself; a worker reads it once, at startup;
 //! - `requests` (publish-subscribe, `[f64]` with a [`RequestHeader`]): the coordinator
-//!   publishes one sample per request, carrying the K × dim candidate parameters;
-//! - `results` (publish-subscribe, `[f64]` with a [`ResultHeader`]): each worker loans
-//!   one sample per assigned range, computes its rows × len numbers straight into it
-//!   and sends it; announcements, readiness, heartbeats and errors travel here too,
-//!   with no payload;
+//!   publishes one sample per request, carrying the K × dim candidate parameters: a
+//!   batch's first request deals every worker its share; later ones of the same batch
+//!   move pieces from a worker that has many left to one that has none ([`REVOKE`]),
+//!   or hand out the pieces of a worker that died;
+//! - `results` (publish-subscribe, `[f64]` with a [`ResultHeader`]): each worker sends
+//!   one sample per piece it computed: the piece's tree node, `rows` cells (see
+//!   `pegasus_core::reduction`), so its size does not grow with the piece's;
+//!   announcements, readiness, heartbeats and errors travel here too, with no payload;
 //! - `wake-workers` and `wake-coordinator` (events): a notification after every send,
 //!   since a subscriber cannot be waited on directly.
 //!
@@ -24,7 +27,7 @@ use pegasus_core::{ScenarioSet, Split};
 
 /// Bumped whenever a header or the meaning of a field changes. A worker that speaks
 /// another version is refused at startup.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// Most ranges one request can assign, and so the most workers a farm can have: as
 /// many as a large host has cores.
@@ -73,7 +76,7 @@ macro_rules! wire_kind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
 pub enum RequestKind {
-    /// Compute the payoffs of the assigned ranges: K rows.
+    /// Compute the payoffs of the assigned ranges, piece by piece: K rows.
     Evaluate = 1,
     /// Exit.
     Stop = 2,
@@ -89,13 +92,15 @@ wire_kind!(RequestKind, "request kind", { Evaluate = 1, Stop = 2, Statistics = 3
 pub enum ResultKind {
     /// The worker is up; `probe` holds its payoffs of the probe scenarios.
     Ready = 1,
-    /// Payoffs of `start..end`, K × (end − start), candidate-major.
+    /// The payoffs of the piece `start..end` reduced to its tree node: K cells of
+    /// [`pegasus_core::reduction::CELL_WIRE`] numbers.
     Payoffs = 2,
     /// Still computing.
     Heartbeat = 3,
     /// The worker cannot go on; `message` says why.
     Error = 4,
-    /// Observation statistics of `start..end`, rows × (end − start), row-major.
+    /// The observation statistics of the piece `start..end` reduced to its tree node:
+    /// one cell per statistic.
     Statistics = 5,
     /// The worker has joined and waits for the task.
     Joined = 6,
@@ -121,15 +126,20 @@ pub struct TaskHeader {
     pub noise_budget: u64,
 }
 
-/// One range of scenarios for one worker slot.
+/// [`Assignment::flags`]: the range is taken away from the slot (to be computed by
+/// another) rather than given to it.
+pub const REVOKE: u32 = 1;
+
+/// One range of scenarios for one worker slot, on the grid of the request's pieces
+/// (its ends are multiples of `2^piece_level`, or the scenario count).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
 #[type_name("pegasus_farm::Assignment")]
 #[repr(C)]
 pub struct Assignment {
     /// The worker slot (slots are never reused within a run).
     pub slot: u32,
-    /// Padding, zero.
-    pub reserved: u32,
+    /// 0, or [`REVOKE`].
+    pub flags: u32,
     /// First scenario.
     pub start: u64,
     /// One past the last scenario.
@@ -163,6 +173,11 @@ pub struct RequestHeader {
     pub candidates: u64,
     /// Parameters per candidate.
     pub dim: u64,
+    /// The level of the reduction tree whose nodes are the pieces: a worker sends one
+    /// result per piece of `2^piece_level` scenarios.
+    pub piece_level: u32,
+    /// Padding, zero.
+    pub reserved: u32,
     /// Who computes which scenarios.
     pub assignments: [Assignment; MAX_ASSIGNMENTS],
 }
@@ -181,6 +196,8 @@ impl Default for RequestHeader {
             scenario_count: 0,
             candidates: 0,
             dim: 0,
+            piece_level: 0,
+            reserved: 0,
             assignments: [Assignment::default(); MAX_ASSIGNMENTS],
         }
     }
@@ -366,9 +383,10 @@ mod tests {
         assert_eq!(size_of::<Assignment>(), 24);
         assert_eq!(
             (size_of::<RequestHeader>(), align_of::<RequestHeader>()),
-            (72 + 24 * MAX_ASSIGNMENTS, 8)
+            (80 + 24 * MAX_ASSIGNMENTS, 8)
         );
-        assert_eq!(offset_of!(RequestHeader, assignments), 72);
+        assert_eq!(offset_of!(RequestHeader, piece_level), 72);
+        assert_eq!(offset_of!(RequestHeader, assignments), 80);
         assert_eq!(align_of::<ResultHeader>(), 16);
         assert_eq!(offset_of!(ResultHeader, probe), 88);
         assert_eq!(offset_of!(ResultHeader, node_id), 112);

@@ -1,7 +1,10 @@
 //! A worker process: joins a run, reads its task spec from shared memory, then
-//! evaluates the scenario ranges it is assigned until told to stop or until its
-//! coordinator is gone.
+//! computes the pieces it is assigned, one tree node each, until told to stop or
+//! until its coordinator is gone. Between pieces it reads new requests: pieces taken
+//! over from a slower worker, or pieces of its own taken away.
 
+use std::collections::VecDeque;
+use std::ops::Range;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -11,11 +14,13 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use pegasus_core::{NoiseCache, Quantity, ScenarioSet, Task, TaskSpec};
+use iceoryx2::sample::Sample;
+use pegasus_core::reduction::{CELL_WIRE, MAX_PIECE_LEVEL, reduce};
+use pegasus_core::{NodeId, NoiseCache, Quantity, ScenarioSet, Task, TaskSpec};
 
 use crate::error::FarmError;
 use crate::protocol::{
-    Assignment, PROTOCOL_VERSION, RequestHeader, RequestKind, ResultHeader, ResultKind, TaskHeader,
+    PROTOCOL_VERSION, REVOKE, RequestHeader, RequestKind, ResultHeader, ResultKind, TaskHeader,
     probe_payoffs,
 };
 use crate::run_space::RunSpace;
@@ -158,68 +163,127 @@ pub fn serve(options: &WorkerOptions) -> Result<(), FarmError> {
     outbox.send_header(ready)?;
 
     let mut cache = NoiseCache::new(usize::try_from(settings.noise_budget).unwrap_or(usize::MAX));
+    let mut batch: Option<Batch> = None;
     loop {
-        let received = requests
+        // Every request that has arrived first: a new batch, pieces taken over from
+        // others, or pieces taken away to be computed elsewhere.
+        while let Some(sample) = requests
             .receive()
-            .map_err(|e| FarmError::ipc("receive a request", e))?;
-        let Some(sample) = received else {
+            .map_err(|e| FarmError::ipc("receive a request", e))?
+        {
+            let header = *sample.user_header();
+            if header.run_id != options.run_id {
+                continue;
+            }
+            if header.version != PROTOCOL_VERSION {
+                let message = format!(
+                    "the coordinator speaks farm protocol {}, this worker {PROTOCOL_VERSION}",
+                    header.version
+                );
+                outbox.send_error(&message)?;
+                return Err(FarmError::Worker {
+                    slot: options.slot,
+                    message,
+                });
+            }
+            let checked = RequestKind::try_from(header.kind)
+                .map_err(|e| e.to_string())
+                .and_then(|kind| {
+                    let scenarios = header.scenarios().map_err(|e| e.to_string())?;
+                    check_request(kind, &header, sample.payload().len(), task.dim())?;
+                    Ok((kind, scenarios))
+                });
+            let (kind, scenarios) = match checked {
+                Ok(checked) => checked,
+                Err(message) => {
+                    outbox.send_error(&message)?;
+                    continue;
+                }
+            };
+            if kind == RequestKind::Stop {
+                return Ok(());
+            }
+            let what = match kind {
+                RequestKind::Statistics => Quantity::ObservationStatistics,
+                _ => Quantity::Payoffs,
+            };
+            let same_batch = batch
+                .as_ref()
+                .is_some_and(|b| b.header.batch_id == header.batch_id);
+            let mut queue = match batch.take() {
+                Some(b) if same_batch => b.queue,
+                _ => VecDeque::new(),
+            };
+            for a in header
+                .assignments()
+                .iter()
+                .filter(|a| a.slot == options.slot)
+            {
+                if a.flags & REVOKE != 0 {
+                    queue = without(queue, a.start..a.end);
+                } else {
+                    queue.push_back(a.start..a.end);
+                }
+            }
+            batch = Some(Batch {
+                what,
+                scenarios,
+                header,
+                sample,
+                queue,
+            });
+        }
+        let Some(current) = batch.as_mut().filter(|b| !b.queue.is_empty()) else {
             let arrived = || requests.has_samples().unwrap_or(true);
             if !spin_then_block(&woken, spin, IDLE_TICK, arrived)? {
                 parent_alive(options.parent_pid)?;
             }
             continue;
         };
-        let header = *sample.user_header();
-        if header.run_id != options.run_id {
-            continue;
+        let piece = current.next_piece();
+        outbox.send(current, piece, &task, &mut cache)?;
+    }
+}
+
+/// The batch a worker is computing: its request (the candidates) and the scenario
+/// ranges it still has to compute, in order.
+struct Batch {
+    what: Quantity,
+    scenarios: ScenarioSet,
+    header: RequestHeader,
+    sample: Sample<ipc::Service, [f64], RequestHeader>,
+    queue: VecDeque<Range<u64>>,
+}
+
+impl Batch {
+    /// Takes the next piece off the queue: from the front range's start to the next
+    /// boundary of the batch's piece grid (or the range's end).
+    fn next_piece(&mut self) -> Range<u64> {
+        let size = 1u64 << self.header.piece_level.min(63);
+        let front = &mut self.queue[0];
+        let end = (front.start / size + 1).saturating_mul(size).min(front.end);
+        let piece = front.start..end;
+        front.start = end;
+        if front.start == front.end {
+            self.queue.pop_front();
         }
-        if header.version != PROTOCOL_VERSION {
-            let message = format!(
-                "the coordinator speaks farm protocol {}, this worker {PROTOCOL_VERSION}",
-                header.version
-            );
-            outbox.send_error(&message)?;
-            return Err(FarmError::Worker {
-                slot: options.slot,
-                message,
-            });
-        }
-        let checked = RequestKind::try_from(header.kind)
-            .map_err(|e| e.to_string())
-            .and_then(|kind| {
-                let scenarios = header.scenarios().map_err(|e| e.to_string())?;
-                check_request(kind, &header, sample.payload().len(), task.dim())?;
-                Ok((kind, scenarios))
-            });
-        let (kind, scenarios) = match checked {
-            Ok(checked) => checked,
-            Err(message) => {
-                outbox.send_error(&message)?;
-                continue;
+        piece
+    }
+}
+
+/// `queue` with the scenarios `cut` taken out.
+fn without(queue: VecDeque<Range<u64>>, cut: Range<u64>) -> VecDeque<Range<u64>> {
+    let mut kept = VecDeque::new();
+    for range in queue {
+        let before = range.start..range.end.min(cut.start);
+        let after = range.start.max(cut.end)..range.end;
+        for part in [before, after] {
+            if part.start < part.end {
+                kept.push_back(part);
             }
-        };
-        if kind == RequestKind::Stop {
-            return Ok(());
-        }
-        let mine = header
-            .assignments()
-            .iter()
-            .filter(|a| a.slot == options.slot);
-        for assignment in mine {
-            let job = Job {
-                task: &task,
-                request: &header,
-                thetas: sample.payload(),
-                scenarios: &scenarios,
-                assignment,
-            };
-            let what = match kind {
-                RequestKind::Statistics => Quantity::ObservationStatistics,
-                _ => Quantity::Payoffs,
-            };
-            outbox.send(what, &job, &mut cache)?;
         }
     }
+    kept
 }
 
 /// Waits for the run's task sample and builds the task it describes. A spec that
@@ -289,24 +353,26 @@ fn check_request(
             header.candidates, header.dim
         ));
     }
+    if header.piece_level > MAX_PIECE_LEVEL {
+        return Err(format!(
+            "pieces of level {} are coarser than the largest, {MAX_PIECE_LEVEL}",
+            header.piece_level
+        ));
+    }
+    let grid = (1u64 << header.piece_level) - 1;
     for a in header.assignments() {
-        if a.start >= a.end || a.end > header.scenario_count {
+        let aligned = a.start & grid == 0 && (a.end & grid == 0 || a.end == header.scenario_count);
+        if a.start >= a.end || a.end > header.scenario_count || !aligned {
             return Err(format!(
-                "assignment {}..{} does not fit {} scenarios",
-                a.start, a.end, header.scenario_count
+                "assignment {}..{} does not fit {} scenarios in pieces of {}",
+                a.start,
+                a.end,
+                header.scenario_count,
+                grid + 1
             ));
         }
     }
     Ok(())
-}
-
-/// One assignment of one request.
-struct Job<'a> {
-    task: &'a Task,
-    request: &'a RequestHeader,
-    thetas: &'a [f64],
-    scenarios: &'a ScenarioSet,
-    assignment: &'a Assignment,
 }
 
 /// The worker's sending side.
@@ -353,20 +419,19 @@ impl Outbox<'_> {
         self.send_header(header)
     }
 
-    /// Computes one assignment's `rows × len` numbers straight into a loaned sample
-    /// with `compute` (which gets a heartbeat to call now and then) and sends it.
-    fn send_rows(
+    /// Computes one piece of `batch` (`rows` numbers per scenario), reduces it to its
+    /// tree node and sends that node's cells, heartbeats going out meanwhile.
+    fn send(
         &self,
-        kind: ResultKind,
-        job: &Job<'_>,
-        rows: usize,
-        compute: impl FnOnce(&mut [f64], &mut dyn FnMut()) -> u64,
+        batch: &Batch,
+        piece: Range<u64>,
+        task: &Task,
+        cache: &mut NoiseCache,
     ) -> Result<(), FarmError> {
-        let len = (job.assignment.end - job.assignment.start) as usize;
-        let mut sample = self
-            .results
-            .loan_slice(rows * len)
-            .map_err(|e| FarmError::ipc("loan a result sample", e))?;
+        let request = &batch.header;
+        let rows = batch.what.rows(task, request.candidates as usize);
+        let span = piece.start as usize..piece.end as usize;
+        let mut values = vec![0.0; rows * span.len()];
         let started = Instant::now();
         let mut last_beat = started;
         let mut beat_error = None;
@@ -378,15 +443,42 @@ impl Outbox<'_> {
                 }
             }
         };
-        let steps = compute(sample.payload_mut(), &mut heartbeat);
+        let steps = batch.what.compute(
+            task,
+            &batch.scenarios,
+            batch.sample.payload(),
+            span,
+            cache,
+            &mut values,
+            &mut heartbeat,
+        );
         if let Some(e) = beat_error {
             return Err(e);
         }
+        let id = NodeId {
+            level: request.piece_level,
+            index: piece.start >> request.piece_level,
+        };
+        let cells = reduce(&values, rows, piece.start, id, request.scenario_count);
+        let mut sample = self
+            .results
+            .loan_slice(rows * CELL_WIRE)
+            .map_err(|e| FarmError::ipc("loan a result sample", e))?;
+        for (cell, wire) in cells
+            .iter()
+            .zip(sample.payload_mut().chunks_exact_mut(CELL_WIRE))
+        {
+            cell.to_wire(wire);
+        }
+        let kind = match batch.what {
+            Quantity::Payoffs => ResultKind::Payoffs,
+            Quantity::ObservationStatistics => ResultKind::Statistics,
+        };
         *sample.user_header_mut() = ResultHeader {
-            request_id: job.request.request_id,
-            batch_id: job.request.batch_id,
-            start: job.assignment.start,
-            end: job.assignment.end,
+            request_id: request.request_id,
+            batch_id: request.batch_id,
+            start: piece.start,
+            end: piece.end,
             rows: rows as u64,
             steps,
             compute_nanos: started.elapsed().as_nanos() as u64,
@@ -396,27 +488,6 @@ impl Outbox<'_> {
             .send()
             .map_err(|e| FarmError::ipc("send results to the coordinator", e))?;
         self.notify()
-    }
-
-    /// Computes and sends `what` for one assignment.
-    fn send(&self, what: Quantity, job: &Job<'_>, cache: &mut NoiseCache) -> Result<(), FarmError> {
-        let range = job.assignment.start as usize..job.assignment.end as usize;
-        let rows = what.rows(job.task, job.request.candidates as usize);
-        let kind = match what {
-            Quantity::Payoffs => ResultKind::Payoffs,
-            Quantity::ObservationStatistics => ResultKind::Statistics,
-        };
-        self.send_rows(kind, job, rows, |out, heartbeat| {
-            what.compute(
-                job.task,
-                job.scenarios,
-                job.thetas,
-                range,
-                cache,
-                out,
-                heartbeat,
-            )
-        })
     }
 }
 
@@ -460,7 +531,7 @@ mod tests {
                 ..RequestHeader::default()
             };
             for (i, (start, end)) in ranges.iter().enumerate() {
-                header.assignments[i] = Assignment { slot: 0, reserved: 0, start: *start, end: *end };
+                header.assignments[i] = crate::protocol::Assignment { slot: 0, flags: 0, start: *start, end: *end };
             }
             let Ok(kind) = RequestKind::try_from(header.kind) else { return Ok(()) };
             let Ok(scenarios) = header.scenarios() else { return Ok(()) };

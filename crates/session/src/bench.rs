@@ -98,7 +98,9 @@ impl BenchConfig {
         candidates: usize,
     ) -> Result<(TaskSpec, Vec<f64>), SessionError> {
         let what = format!("--scenarios {scenarios} × --candidates {candidates}");
-        crate::limits::check_table_fits(candidates, scenarios, &what)?;
+        // A piece's numbers are what a thread or worker holds at a time.
+        let held = scenarios.min(1 << pegasus_core::reduction::MAX_PIECE_LEVEL);
+        crate::limits::check_table_fits(candidates, held, &what)?;
         let (spec, theta) = crate::spec::build_spec(&crate::spec::ObjectiveChoice {
             env,
             env_config: None,

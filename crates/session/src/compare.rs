@@ -149,11 +149,7 @@ pub fn compare(
             format!("{rollouts} is less than one evaluation ({m} scenarios)"),
         ));
     }
-    crate::limits::check_table_fits(
-        1,
-        heldout.count,
-        &format!("--heldout-scenarios {}", heldout.count),
-    )?;
+    crate::spec::check_scenario_count("--heldout-scenarios", heldout.count)?;
     let mut evaluator = build_evaluator(spec, backend)?;
     let class = evaluator.task().policy().clone();
     let start = vec![0.0; class.param_count()];

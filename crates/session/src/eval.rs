@@ -48,15 +48,16 @@ pub struct EvalReport {
     pub backend: &'static str,
     /// Its threads or processes.
     pub workers: usize,
-    /// Every scenario's payoff, in scenario order (if asked for).
+    /// Every scenario's payoff, in scenario order (if asked for), computed as it is
+    /// written out.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub payoffs: Option<Vec<f64>>,
+    pub payoffs: Option<PerScenario>,
     /// How many episodes the simulator ended (with `episodes`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub terminated_episodes: Option<usize>,
-    /// Every scenario's episode (if asked for).
+    /// Every scenario's episode (if asked for), computed as it is written out.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub episodes: Option<Vec<EpisodeReport>>,
+    pub episodes: Option<PerScenario>,
 }
 
 impl std::fmt::Display for EvalReport {
@@ -97,22 +98,18 @@ pub fn evaluate_policy(
     let evaluation = evaluator.evaluate(scenarios, theta)?;
     let seconds = started.elapsed().as_secs_f64();
     let objective = evaluation.values().map_err(SessionError::Undefined)?[0];
-    let episodes = want_episodes.then(|| {
-        let mut episodes = Vec::with_capacity(scenarios.count);
-        evaluator.task().episodes(
-            scenarios,
-            theta,
-            0..scenarios.count,
-            &mut |_, _| {},
-            &mut |_, e| {
-                episodes.push(EpisodeReport {
-                    steps: e.steps,
-                    terminated: e.terminated,
-                    final_reward: e.final_reward,
-                })
-            },
-        );
-        episodes
+    let per_scenario = |episodes| PerScenario {
+        task: evaluator.task().clone(),
+        scenarios: *scenarios,
+        theta: theta.to_vec(),
+        episodes,
+    };
+    let payoffs = want_payoffs.then(|| per_scenario(false));
+    let episodes = want_episodes.then(|| per_scenario(true));
+    let terminated_episodes = episodes.as_ref().map(|e| {
+        let mut terminated = 0;
+        e.for_each(&mut |episode| terminated += usize::from(episode.terminated));
+        terminated
     });
     let backend = evaluator.backend();
     Ok(EvalReport {
@@ -128,10 +125,68 @@ pub fn evaluate_policy(
         seconds,
         backend: backend.name,
         workers: backend.workers,
-        payoffs: want_payoffs.then(|| evaluation.payoffs(0).to_vec()),
-        terminated_episodes: episodes
-            .as_ref()
-            .map(|e| e.iter().filter(|e| e.terminated).count()),
+        payoffs,
+        terminated_episodes,
         episodes,
     })
+}
+
+/// Every scenario's payoff or episode, recomputed window by window as it is
+/// serialized: per-scenario results are never held, whatever the scenario count.
+/// They are the very episodes the backend reduced.
+#[derive(Clone, Debug)]
+pub struct PerScenario {
+    task: pegasus_core::Task,
+    scenarios: ScenarioSet,
+    theta: Vec<f64>,
+    /// Episodes rather than payoffs.
+    episodes: bool,
+}
+
+/// Scenarios computed at a time while streaming.
+const WINDOW: usize = 4096;
+
+impl PerScenario {
+    fn for_each(&self, visit: &mut dyn FnMut(&pegasus_core::Episode)) {
+        let mut window = Vec::with_capacity(WINDOW);
+        for start in (0..self.scenarios.count).step_by(WINDOW) {
+            let end = (start + WINDOW).min(self.scenarios.count);
+            window.clear();
+            self.task.episodes(
+                &self.scenarios,
+                &self.theta,
+                start..end,
+                &mut |_, _| {},
+                &mut |_, episode| window.push(episode),
+            );
+            window.iter().for_each(&mut *visit);
+        }
+    }
+}
+
+impl Serialize for PerScenario {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = serializer.serialize_seq(Some(self.scenarios.count))?;
+        let mut failed = None;
+        self.for_each(&mut |episode| {
+            if failed.is_some() {
+                return;
+            }
+            let written = if self.episodes {
+                seq.serialize_element(&EpisodeReport {
+                    steps: episode.steps,
+                    terminated: episode.terminated,
+                    final_reward: episode.final_reward,
+                })
+            } else {
+                seq.serialize_element(&episode.payoff)
+            };
+            failed = written.err();
+        });
+        match failed {
+            Some(e) => Err(e),
+            None => seq.end(),
+        }
+    }
 }

@@ -12,12 +12,14 @@ pub fn show<T: serde::Serialize + std::fmt::Display>(
     as_json: bool,
 ) -> Result<(), crate::SessionError> {
     use std::io::Write;
-    let text = match as_json {
-        true => serde_json::to_string(report).map_err(|e| std::io::Error::other(e.to_string())),
-        false => Ok(report.to_string()),
+    // JSON is written as it is made: per-scenario fields stream out.
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let written = match as_json {
+        true => serde_json::to_writer(&mut out, report).map_err(std::io::Error::from),
+        false => write!(out, "{report}"),
     };
-    let mut out = std::io::stdout().lock();
-    text.and_then(|text| writeln!(out, "{text}"))
+    written
+        .and_then(|()| writeln!(out))
         .and_then(|()| out.flush())
         .map_err(crate::SessionError::io(
             "write",

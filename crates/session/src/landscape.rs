@@ -44,7 +44,8 @@ pub fn landscape(
     svg: &std::path::Path,
 ) -> Result<Landscape, SessionError> {
     let what = format!("--points {points} × {} scenarios", spec.scenarios.count);
-    crate::limits::check_table_fits(points, spec.scenarios.count, &what)?;
+    let held = (spec.scenarios.count).min(1 << pegasus_core::reduction::MAX_PIECE_LEVEL);
+    crate::limits::check_table_fits(points, held, &what)?;
     let direction = match direction {
         Some(path) => {
             let env = pegasus_envs::build(&spec.env, spec.env_config.as_ref())?;

@@ -1,14 +1,16 @@
 //! Sizes checked against memory before anything is allocated: a flag such as
 //! `--candidates 18446744073709551615` must get an error, not the OOM killer.
 
+use std::ops::Range;
+
+use pegasus_core::reduction::MAX_PIECE_LEVEL;
 use pegasus_core::{
-    BackendInfo, BatchTiming, EvalError, Evaluator, Quantity, ScenarioSet, ScenarioTable, Task,
+    BackendInfo, BatchTiming, EvalError, Evaluator, Quantity, ScenarioSet, Task, TreeMerger,
 };
 
 use crate::error::SessionError;
 
-/// Copies of a batch's table that can be alive at once: the gathered table, the
-/// pieces threads or workers computed, and the evaluation's own.
+/// Copies of a piece's numbers that can be alive at once.
 const TABLE_COPIES: usize = 3;
 /// Tables up to this size are not checked against the available memory.
 const SMALL: usize = 64 << 20;
@@ -64,17 +66,20 @@ impl Evaluator for Guarded {
         self.0.backend()
     }
 
-    fn compute(
+    fn compute_range(
         &mut self,
         what: Quantity,
         scenarios: &ScenarioSet,
         thetas: &[f64],
-    ) -> Result<(ScenarioTable, u64), EvalError> {
+        range: Range<usize>,
+        into: &mut TreeMerger,
+    ) -> Result<u64, EvalError> {
         let candidates = thetas.len() / self.task().dim().max(1);
         let rows = what.rows(self.task(), candidates);
-        check_table_fits(rows, scenarios.count, "a batch")
-            .map_err(|e| EvalError::Backend(Box::new(e)))?;
-        self.0.compute(what, scenarios, thetas)
+        // Each thread or worker holds one piece's numbers at a time.
+        let held = range.len().min(1 << MAX_PIECE_LEVEL) * self.backend().workers.max(1);
+        check_table_fits(rows, held, "a batch").map_err(|e| EvalError::Backend(Box::new(e)))?;
+        self.0.compute_range(what, scenarios, thetas, range, into)
     }
 
     fn last_timing(&self) -> Option<BatchTiming> {

@@ -46,6 +46,7 @@ pub struct ObjectiveChoice<'a> {
 
 /// The task spec of `choice`, checked by building its task, and the starting θ.
 pub fn build_spec(choice: &ObjectiveChoice<'_>) -> Result<(TaskSpec, Vec<f64>), SessionError> {
+    check_scenario_count("--scenarios", choice.scenarios)?;
     if !(choice.discount > 0.0 && choice.discount <= 1.0) {
         return Err(SessionError::setting(
             "--discount",
@@ -84,4 +85,19 @@ pub fn build_spec(choice: &ObjectiveChoice<'_>) -> Result<(TaskSpec, Vec<f64>), 
     let task = pegasus_envs::build_task(&spec)?;
     let theta = theta.unwrap_or_else(|| vec![0.0; task.dim()]);
     Ok((spec, theta))
+}
+
+/// Refuses more scenarios than the reduction can index exactly
+/// ([`pegasus_core::MAX_SCENARIOS`]), naming the flag.
+pub fn check_scenario_count(flag: &'static str, count: usize) -> Result<(), SessionError> {
+    if count > pegasus_core::MAX_SCENARIOS {
+        return Err(SessionError::setting(
+            flag,
+            format!(
+                "{count} is more than the {} scenarios (2⁵³) a run can index",
+                pegasus_core::MAX_SCENARIOS
+            ),
+        ));
+    }
+    Ok(())
 }

@@ -10,7 +10,6 @@ use serde_json::json;
 
 use crate::checkpoint::Checkpoint;
 use crate::error::SessionError;
-use crate::limits::check_table_fits;
 use crate::objective::{BackendSpec, build_evaluator};
 use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 use crate::reinforce::reinforce;
@@ -164,11 +163,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
     let spec = &config.spec;
     let training = spec.scenarios;
     let heldout = ScenarioSet::heldout(training.seed, config.heldout);
-    check_table_fits(
-        1,
-        heldout.count,
-        &format!("--heldout-scenarios {}", heldout.count),
-    )?;
+    crate::spec::check_scenario_count("--heldout-scenarios", heldout.count)?;
     let mut evaluator = build_evaluator(spec, &config.backend)?;
     let class = evaluator.task().policy().clone();
     if config.start.len() != class.param_count() {
@@ -228,11 +223,6 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                     budget: config.budget,
                 });
             }
-            check_table_fits(
-                first_batch,
-                training.count,
-                &format!("--scenarios {} × {first_batch} candidates", training.count),
-            )?;
             (optimizer, RunState::new(), 0, None, 0.0)
         };
         claim_run_dir(out, &replaced)?;
