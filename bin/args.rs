@@ -103,11 +103,14 @@ pub struct ObjectiveArgs {
         allow_negative_numbers = true
     )]
     pub discount: f64,
-    /// Where the rollouts run: in this process on threads, or on worker processes
-    /// through iceoryx2 shared memory.
+    /// Where the rollouts run: in this process on threads, on worker processes
+    /// through iceoryx2 shared memory, or on MPI ranks (under mpirun).
     #[arg(long, default_value = "inproc", value_parser = backend_kind())]
     pub backend: BackendKind,
-    /// Threads (inproc) or worker processes (farm).
+    /// mpi: what each rank evaluates its pieces with.
+    #[arg(long, default_value = "inproc", value_parser = local_kind())]
+    pub local: BackendKind,
+    /// Threads (inproc) or worker processes (farm); with mpi, per rank.
     #[arg(long, value_name = "W", default_value_t = 1, value_parser = positive_count, allow_negative_numbers = true)]
     pub workers: usize,
     /// Memory for keeping scenario noise between batches, in MiB (0: redraw each batch).
@@ -175,6 +178,10 @@ fn policy_kind() -> impl TypedValueParser<Value = PolicyKind> {
 
 fn backend_kind() -> impl TypedValueParser<Value = BackendKind> {
     one_of(BackendKind::NAMES, |name| name.parse().ok())
+}
+
+fn local_kind() -> impl TypedValueParser<Value = BackendKind> {
+    one_of(BackendKind::LOCAL_NAMES, |name| name.parse().ok())
 }
 
 /// Optimizer hyperparameters; each applies to the optimizer its name starts with.

@@ -68,6 +68,7 @@ pub fn backend(args: &ObjectiveArgs) -> Result<BackendSpec> {
         .context("--noise-memory is too large")?;
     Ok(BackendSpec {
         kind: args.backend,
+        local: args.local,
         workers: args.workers,
         noise_memory,
         farm: farm_settings(&args.farm)?,

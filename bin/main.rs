@@ -31,17 +31,35 @@ fn main() -> ExitCode {
         pegasus_session::stop_on_signals();
     }
     pegasus_session::report_panics_in_one_line();
-    match std::panic::catch_unwind(|| dispatch(&cli.command)) {
-        Ok(Ok(())) => ExitCode::SUCCESS,
+    let run = || match std::panic::catch_unwind(|| dispatch(&cli.command)) {
+        Ok(Ok(())) => 0,
         Ok(Err(err)) => pegasus_session::exit_for(err.as_ref()),
-        Err(_) => ExitCode::FAILURE,
-    }
+        Err(_) => 1,
+    };
+    ExitCode::from(match mpi_backend(&cli.command) {
+        // SPMD: rank 0 runs the command, the other ranks serve it.
+        Some(backend) => pegasus_session::run_as_rank(&backend, run),
+        None => run(),
+    })
+}
+
+/// The backend of a command that runs under mpirun.
+fn mpi_backend(command: &Command) -> Option<pegasus_session::BackendSpec> {
+    let objective = match command {
+        Command::Eval(a) => &a.objective,
+        Command::Train(a) => &a.objective,
+        Command::Compare(a) => &a.objective,
+        Command::Landscape(a) => &a.objective,
+        _ => return None,
+    };
+    let mpi = objective.backend == pegasus_session::BackendKind::Mpi;
+    mpi.then(|| config::backend(objective).ok()).flatten()
 }
 
 /// Whether SIGINT and SIGTERM stop the command cleanly (a run after its checkpoint, a farm
 /// after removing its shared memory) rather than at once (nothing to clean up).
 fn stops_cleanly(command: &Command) -> bool {
-    let farm = |o: &args::ObjectiveArgs| o.backend == pegasus_session::BackendKind::Farm;
+    let farm = |o: &args::ObjectiveArgs| o.backend != pegasus_session::BackendKind::Inproc;
     match command {
         Command::Eval(a) => farm(&a.objective),
         Command::Landscape(a) => farm(&a.objective),

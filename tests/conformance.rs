@@ -18,6 +18,7 @@ fn backends() -> Vec<BackendSpec> {
 fn backend(kind: BackendKind, workers: usize) -> BackendSpec {
     BackendSpec {
         kind,
+        local: BackendKind::Inproc,
         workers,
         noise_memory: 64 << 20,
         farm: FarmSettings::new(env!("CARGO_BIN_EXE_pegasus").into()),

@@ -1,20 +1,25 @@
 //! Evaluator backends: where the rollouts of a batch run.
 //!
-//! - [`InProcess`]: the calling thread, or scoped threads over contiguous slices.
-//! - [`Farm`]: worker processes (the same binary, `pegasus worker`), each computing
-//!   contiguous slices of the scenarios, with parameters and payoffs passed through
-//!   iceoryx2 zero-copy shared memory; crashed or hung workers are replaced and their
-//!   slices re-run. [`serve`] is the worker's side.
+//! - [`InProcess`]: the calling thread, or scoped threads taking pieces on demand.
+//! - [`Farm`]: worker processes (the same binary, `pegasus worker`) taking pieces on
+//!   demand, with parameters and partial results passed through iceoryx2 zero-copy
+//!   shared memory; crashed or hung workers are replaced and their pieces re-run.
+//!   [`serve`] is the worker's side.
+//! - `mpi::Ranks` (feature `mpi`): MPI ranks on many hosts, each with one of the
+//!   above as its local backend.
 //!
-//! Every backend computes payoffs with `Task::payoffs` and reduces them with
-//! `Evaluation::from_payoffs` in scenario order, so all of them give the same f64 for
-//! the same batch, whatever the worker count, the slicing or the failures.
+//! Every backend computes payoffs with `Task::payoffs`, reduces each piece of the
+//! scenarios to its node of the fixed tree of `pegasus_core::reduction` and merges
+//! the nodes, so all of them give the same f64 for the same batch, whatever the
+//! worker count, the scheduling or the failures.
 
 #![deny(missing_docs)]
 
 mod coordinator;
 mod error;
 mod inproc;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod protocol;
 mod run_space;
 mod services;

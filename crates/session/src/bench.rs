@@ -152,6 +152,7 @@ fn same_bits(a: &[f64], b: &[f64]) -> bool {
 fn backend(kind: BackendKind, workers: usize, farm: &FarmSettings) -> BackendSpec {
     BackendSpec {
         kind,
+        local: BackendKind::Inproc,
         workers,
         noise_memory: NOISE_BUDGET,
         farm: farm.clone(),

@@ -2,7 +2,6 @@
 //! status of 0, 1, 2, or 128 + a signal; never a backtrace.
 
 use std::error::Error;
-use std::process::ExitCode;
 
 /// Prints a report on stdout: JSON (`--json`) or its text for people. A reader that
 /// stopped reading comes back as a broken pipe (exit 0); a full or closed stdout is
@@ -67,13 +66,13 @@ pub fn one_line(err: &(dyn Error + 'static)) -> String {
 /// The exit of a command that failed with `err`: 0 for a reader that stopped reading
 /// (`pegasus … | head`), 128 + the signal for a requested stop, 1 otherwise, each
 /// with its one line.
-pub fn exit_for(err: &(dyn Error + 'static)) -> ExitCode {
+pub fn exit_for(err: &(dyn Error + 'static)) -> u8 {
     let mut cause = Some(err);
     while let Some(e) = cause {
         if e.downcast_ref::<std::io::Error>()
             .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
         {
-            return ExitCode::SUCCESS;
+            return 0;
         }
         cause = e.source();
     }
@@ -85,11 +84,15 @@ pub fn exit_for(err: &(dyn Error + 'static)) -> ExitCode {
             if let Some(stopped @ crate::SessionError::Interrupted(_)) = e.downcast_ref() {
                 line = stopped.to_string();
             }
+            #[cfg(feature = "mpi")]
+            if let Some(lost @ pegasus_farm::mpi::MpiError::Interrupted { .. }) = e.downcast_ref() {
+                line = format!("{line} ({lost})");
+            }
             cause = e.source();
         }
         crate::run::tell_user(format_args!("error: {line}"));
-        return ExitCode::from((128 + signal).clamp(0, 255) as u8);
+        return (128 + signal).clamp(0, 255) as u8;
     }
     crate::run::tell_user(format_args!("error: {}", one_line(err)));
-    ExitCode::FAILURE
+    1
 }

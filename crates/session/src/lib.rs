@@ -26,6 +26,7 @@
 //! };
 //! let backend = BackendSpec {
 //!     kind: BackendKind::Farm,
+//!     local: BackendKind::Inproc,
 //!     workers: 2,
 //!     noise_memory: 64 << 20,
 //!     farm: FarmSettings::new("target/release/pegasus".into()),
@@ -58,6 +59,7 @@ mod run;
 mod signals;
 mod sim;
 mod spec;
+mod spmd;
 mod train;
 
 pub use bench::{BackendFigures, BenchConfig, BenchReport, RoundTrip, bench};
@@ -82,4 +84,5 @@ pub use run::{Report, RunDir, Trained, optimize, report, write_atomically};
 pub use signals::stop_on_signals;
 pub use sim::step_lines;
 pub use spec::{ObjectiveChoice, PolicyChoice, build_spec};
+pub use spmd::run_as_rank;
 pub use train::{RUN_FILES, TrainConfig, TrainSummary, run_identity, train};

@@ -17,11 +17,15 @@ pub enum BackendKind {
     Inproc,
     /// On worker processes, through iceoryx2 shared memory.
     Farm,
+    /// On MPI ranks (`mpirun -np N`), each with a local backend of its own.
+    Mpi,
 }
 
 impl BackendKind {
     /// Every backend, by its command-line name.
-    pub const NAMES: [&str; 2] = ["inproc", "farm"];
+    pub const NAMES: [&str; 3] = ["inproc", "farm", "mpi"];
+    /// The backends a rank can use locally.
+    pub const LOCAL_NAMES: [&str; 2] = ["inproc", "farm"];
 }
 
 impl FromStr for BackendKind {
@@ -30,6 +34,7 @@ impl FromStr for BackendKind {
         match text {
             "inproc" => Ok(BackendKind::Inproc),
             "farm" => Ok(BackendKind::Farm),
+            "mpi" => Ok(BackendKind::Mpi),
             other => Err(format!("unknown backend `{other}`")),
         }
     }
@@ -105,6 +110,8 @@ impl FarmSettings {
 pub struct BackendSpec {
     /// Which backend.
     pub kind: BackendKind,
+    /// `mpi`: the backend each rank evaluates its pieces with (`inproc` or `farm`).
+    pub local: BackendKind,
     /// Threads (inproc) or worker processes (farm).
     pub workers: usize,
     /// Bytes of scenario noise kept between batches, in all.
@@ -149,6 +156,7 @@ pub fn build_evaluator(
             };
             Box::new(Farm::start(spec, options)?)
         }
+        BackendKind::Mpi => open_ranks(spec, backend)?,
     };
     Ok(Box::new(crate::limits::Guarded(evaluator)))
 }
@@ -229,4 +237,38 @@ pub fn policy_for_env(
         bias: class.has_bias(),
     };
     Ok((spec, theta))
+}
+
+/// The MPI backend over local backends of `backend.local` (rank 0's own is built here;
+/// every other rank builds its own from the task spec rank 0 sends).
+#[cfg(feature = "mpi")]
+fn open_ranks(spec: &TaskSpec, backend: &BackendSpec) -> Result<Box<dyn Evaluator>, SessionError> {
+    let local = build_evaluator(spec, &backend.local_spec()?)?;
+    let ranks = pegasus_farm::mpi::Ranks::open(spec, local, backend.farm.stall_timeout)
+        .map_err(|e| SessionError::Eval(pegasus_core::EvalError::Backend(Box::new(e))))?;
+    Ok(Box::new(ranks))
+}
+
+#[cfg(not(feature = "mpi"))]
+fn open_ranks(_: &TaskSpec, _: &BackendSpec) -> Result<Box<dyn Evaluator>, SessionError> {
+    Err(SessionError::setting(
+        "--backend",
+        "mpi needs a pegasus built with `cargo build --release --features mpi` (and OpenMPI)",
+    ))
+}
+
+impl BackendSpec {
+    /// What each MPI rank evaluates with.
+    pub fn local_spec(&self) -> Result<BackendSpec, SessionError> {
+        if self.local == BackendKind::Mpi {
+            return Err(SessionError::setting(
+                "--local",
+                "must be inproc or farm: a rank evaluates on its own host",
+            ));
+        }
+        Ok(BackendSpec {
+            kind: self.local,
+            ..self.clone()
+        })
+    }
 }

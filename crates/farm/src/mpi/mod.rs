@@ -1,0 +1,136 @@
+//! The MPI backend (feature `mpi`): ranks on many hosts, each evaluating its pieces
+//! with a local backend (threads, or an iceoryx2 farm on its host).
+//!
+//! The launch is SPMD: `mpirun -np N pegasus … --backend mpi`. Rank 0 runs the
+//! command (the optimizer, the session, every file) and holds [`Ranks`], the
+//! evaluator; every other rank runs [`serve_rank`]. Per run the task spec goes out
+//! once as bytes; per batch θ goes out by broadcast, and pieces of the scenario tree
+//! are dealt on demand: each rank answers with one piece's nodes at a time, so
+//! neither rank 0's memory nor the bytes moved grow with K × m, and the reduction
+//! ([`pegasus_core::reduction`]) gives the same bits for any number of ranks.
+//!
+//! A rank that dies makes `mpirun` end the job; one that hangs is found by rank 0
+//! within the stall timeout. Either way rank 0 names the rank, cleans up its own
+//! farm, and the process ends through [`finish`], which aborts the job rather than
+//! wait on a rank that will never answer.
+
+mod pace;
+mod rank;
+mod root;
+mod wire;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use mpi::topology::{Communicator, SimpleCommunicator};
+
+pub use rank::{BuildLocal, serve_rank};
+pub use root::Ranks;
+
+/// What went wrong between the ranks.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MpiError {
+    /// This process was not started by `mpirun`, or MPI failed to start.
+    #[error("MPI did not start (run under mpirun -np N)")]
+    NoMpi,
+    /// Ranks silent for too long.
+    #[error("rank {} was silent for {waited:?} and is taken for lost", list(ranks))]
+    Silent {
+        /// The ranks.
+        ranks: Vec<i32>,
+        /// How long.
+        waited: Duration,
+    },
+    /// A rank reported a failure.
+    #[error("rank {rank} failed: {message}")]
+    RankFailed {
+        /// The rank.
+        rank: i32,
+        /// Its message.
+        message: String,
+    },
+    /// A rank built another task.
+    #[error("rank {rank} built another task: {detail} (the same pegasus on every host?)")]
+    TaskMismatch {
+        /// The rank.
+        rank: i32,
+        /// What differs.
+        detail: String,
+    },
+    /// A message that is not what the protocol says.
+    #[error("rank {rank} sent a malformed message: {detail}")]
+    Wire {
+        /// The sender.
+        rank: i32,
+        /// What was wrong.
+        detail: String,
+    },
+    /// Stopped by a signal (`mpirun` sends SIGTERM to every rank when one dies).
+    #[error("stopped by signal {signal} while waiting for rank {} (mpirun ends every rank when one dies)", list(waiting))]
+    Interrupted {
+        /// The signal.
+        signal: i32,
+        /// Ranks that had pieces out.
+        waiting: Vec<i32>,
+    },
+    /// This rank's local backend failed.
+    #[error(transparent)]
+    Local(#[from] pegasus_core::EvalError),
+}
+
+fn list(ranks: &[i32]) -> String {
+    match ranks {
+        [] => "none".into(),
+        _ => ranks.iter().map(i32::to_string).collect::<Vec<_>>().join(", "),
+    }
+}
+
+/// Set once a rank is lost: the job can then only be aborted, never ended in step.
+static POISONED: AtomicBool = AtomicBool::new(false);
+
+fn poison() {
+    POISONED.store(true, Ordering::SeqCst);
+}
+
+fn poisoned() -> bool {
+    POISONED.load(Ordering::SeqCst)
+}
+
+/// The MPI environment of this process, from start to [`finish`].
+pub struct World {
+    universe: mpi::environment::Universe,
+}
+
+impl World {
+    /// Starts MPI.
+    pub fn start() -> Result<World, MpiError> {
+        let universe = mpi::initialize().ok_or(MpiError::NoMpi)?;
+        Ok(World { universe })
+    }
+
+    /// This process's rank.
+    pub fn rank(&self) -> i32 {
+        self.universe.world().rank()
+    }
+
+    /// Ranks in the job.
+    pub fn size(&self) -> i32 {
+        self.universe.world().size()
+    }
+
+    /// Ends MPI for this process with `code`: rank 0 tells the other ranks to
+    /// return, then every rank finalizes; after a lost rank the job is aborted with
+    /// `code` instead (which ends every rank, here and on other hosts).
+    pub fn finish(self, code: i32) -> i32 {
+        let world = SimpleCommunicator::world();
+        if poisoned() {
+            world.abort(code.max(1));
+        }
+        if world.rank() == 0 {
+            let _ = wire::broadcast(&world, Some(&wire::Command::Exit));
+        }
+        drop(self.universe);
+        code
+    }
+}

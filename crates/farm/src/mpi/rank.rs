@@ -1,0 +1,132 @@
+//! The side of every rank but 0: build the local backend for each task spec rank 0
+//! sends, compute the pieces it deals, send back their nodes.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use mpi::topology::{Communicator, SimpleCommunicator};
+use pegasus_core::{Evaluator, NodeId, Quantity, TaskSpec, TreeMerger};
+
+use super::MpiError;
+use super::pace::{Pacer, Work};
+use super::root::idle;
+use super::wire::{Command, ToRank, ToRoot, broadcast, send, try_receive};
+use crate::protocol::probe_payoffs;
+
+/// How often a computing rank says it is alive.
+const HEARTBEAT: Duration = Duration::from_millis(100);
+
+/// Builds a rank's local backend for a task spec; `Err` holds the reason.
+pub type BuildLocal<'a> = dyn FnMut(&TaskSpec) -> Result<Box<dyn Evaluator>, String> + 'a;
+
+/// Serves rank 0 until it says the run is over. A rank that cannot go on (its task
+/// spec does not build, its local backend fails) tells rank 0, which ends the job,
+/// and prints its error on its own standard error.
+pub fn serve_rank(build: &mut BuildLocal<'_>) -> Result<(), MpiError> {
+    let world = SimpleCommunicator::world();
+    let rank = world.rank();
+    let mut local: Option<Box<dyn Evaluator>> = None;
+    let mut pacer = Pacer::default();
+    loop {
+        let failure = match broadcast(&world, None)? {
+            Command::Exit => return Ok(()),
+            Command::Close => {
+                local = None;
+                None
+            }
+            Command::Open { spec } => {
+                let built = TaskSpec::from_json(&spec)
+                    .map_err(|e| e.to_string())
+                    .and_then(|spec| build(&spec));
+                match built {
+                    Ok(evaluator) => {
+                        let probe = probe_payoffs(evaluator.task());
+                        let dim = evaluator.task().dim() as u64;
+                        send(&world, 0, &ToRoot::Ready { probe, dim });
+                        local = Some(evaluator);
+                        None
+                    }
+                    Err(message) => Some(message),
+                }
+            }
+            Command::Batch { id, statistics, scenarios, level, thetas } => match local.as_mut() {
+                None => Some("a batch before any task".to_string()),
+                Some(evaluator) => {
+                    let what = match statistics {
+                        true => Quantity::ObservationStatistics,
+                        false => Quantity::Payoffs,
+                    };
+                    let work = Work { what, scenarios: &scenarios, thetas: &thetas };
+                    run_batch(&world, evaluator.as_mut(), &mut pacer, &work, id, level)
+                        .err()
+                        .map(|e| e.to_string())
+                }
+            },
+        };
+        if let Some(message) = failure {
+            eprintln!("error: rank {rank}: {message}");
+            send(&world, 0, &ToRoot::Failed { message });
+        }
+    }
+}
+
+/// Computes the pieces rank 0 deals for batch `batch` until it says there are no more.
+fn run_batch(
+    world: &SimpleCommunicator,
+    local: &mut dyn Evaluator,
+    pacer: &mut Pacer,
+    work: &Work<'_>,
+    batch: u64,
+    level: u32,
+) -> Result<(), MpiError> {
+    let m = work.scenarios.count as u64;
+    let dim = local.task().dim().max(1);
+    let rows = work.what.rows(local.task(), work.thetas.len() / dim);
+    let mut queue = VecDeque::new();
+    let mut no_more = false;
+    let mut last_sent = Instant::now();
+    let take_messages = |queue: &mut VecDeque<u64>, no_more: &mut bool| -> Result<(), MpiError> {
+        while let Some((message, _)) = try_receive::<ToRank>(world, Some(0))? {
+            match message {
+                ToRank::Piece { batch: b, index } if b == batch => queue.push_back(index),
+                ToRank::NoMore { batch: b } if b == batch => *no_more = true,
+                _ => {}
+            }
+        }
+        Ok(())
+    };
+    loop {
+        take_messages(&mut queue, &mut no_more)?;
+        let Some(index) = queue.pop_front() else {
+            if no_more {
+                return Ok(());
+            }
+            idle();
+            continue;
+        };
+        let started = Instant::now();
+        let mut rest = NodeId { level, index }.range(m);
+        let mut merger = TreeMerger::new(rows, m);
+        let mut steps = 0;
+        while rest.start < rest.end {
+            steps += pacer.step(local, work, &mut rest, &mut merger)?;
+            take_messages(&mut queue, &mut no_more)?;
+            if last_sent.elapsed() >= HEARTBEAT {
+                send(world, 0, &ToRoot::Heartbeat);
+                last_sent = Instant::now();
+            }
+        }
+        send(
+            world,
+            0,
+            &ToRoot::Done {
+                batch,
+                index,
+                nodes: merger.into_nodes(),
+                steps,
+                compute_nanos: started.elapsed().as_nanos() as u64,
+            },
+        );
+        last_sent = Instant::now();
+    }
+}

@@ -1,0 +1,307 @@
+//! Rank 0's side: the [`Evaluator`] over all ranks.
+
+use std::ops::Range;
+use std::time::{Duration, Instant};
+
+use mpi::topology::{Communicator, SimpleCommunicator};
+use pegasus_core::{
+    BackendInfo, BatchTiming, EvalError, Evaluator, NodeId, PieceQueues, Quantity, ScenarioSet,
+    Task, TaskSpec, TreeMerger, check_batch, piece_level, pieces,
+};
+
+use super::pace::{Pacer, Work};
+use super::wire::{Command, ToRank, ToRoot, broadcast, send, try_receive};
+use super::{MpiError, poison};
+use crate::protocol::probe_payoffs;
+
+/// How long ranks may take to build their local backends.
+const STARTUP: Duration = Duration::from_secs(60);
+/// Pieces each rank holds at a time: one it computes, one queued behind it, so it
+/// never waits for rank 0's answer.
+const AHEAD: usize = 2;
+
+/// The MPI backend on rank 0: every rank, this one included, computes the pieces it
+/// is dealt (its own share first, then pieces taken over from the rank with the
+/// most left) with its local backend, and sends back each piece's tree nodes.
+pub struct Ranks {
+    world: SimpleCommunicator,
+    size: i32,
+    local: Box<dyn Evaluator>,
+    stall: Duration,
+    batches: u64,
+    pacer: Pacer,
+    last_timing: Option<BatchTiming>,
+}
+
+impl std::fmt::Debug for Ranks {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ranks").field("size", &self.size).finish()
+    }
+}
+
+impl Ranks {
+    /// Sends the task spec to every rank, which builds its local backend, and waits
+    /// until all are ready with the same task (their probe payoffs equal `local`'s).
+    /// A rank silent for longer than `stall` while it computes is taken for lost.
+    pub fn open(spec: &TaskSpec, local: Box<dyn Evaluator>, stall: Duration) -> Result<Ranks, MpiError> {
+        let world = SimpleCommunicator::world();
+        let size = world.size();
+        broadcast(&world, Some(&Command::Open { spec: spec.to_json() }))?;
+        let probe = probe_payoffs(local.task());
+        let mut ready = vec![false; size as usize];
+        ready[0] = true;
+        let deadline = Instant::now() + STARTUP;
+        while ready.iter().any(|r| !r) {
+            match try_receive::<ToRoot>(&world, None).inspect_err(|_| poison())? {
+                Some((ToRoot::Ready { probe: theirs, dim }, from)) => {
+                    let same = theirs[0].to_bits() == probe[0].to_bits()
+                        && theirs[1].to_bits() == probe[1].to_bits();
+                    if !same || dim as usize != local.task().dim() {
+                        poison();
+                        return Err(MpiError::TaskMismatch {
+                            rank: from,
+                            detail: format!(
+                                "{dim} parameters and probe payoffs {theirs:?}, rank 0's {} and {probe:?}",
+                                local.task().dim()
+                            ),
+                        });
+                    }
+                    ready[from as usize] = true;
+                }
+                Some((ToRoot::Failed { message }, from)) => {
+                    poison();
+                    return Err(MpiError::RankFailed { rank: from, message });
+                }
+                Some((_, from)) => {
+                    poison();
+                    return Err(MpiError::Wire {
+                        rank: from,
+                        detail: "a result before it was ready".into(),
+                    });
+                }
+                None => idle(),
+            }
+            if Instant::now() > deadline {
+                poison();
+                let missing = missing(&ready);
+                return Err(MpiError::Silent { ranks: missing, waited: STARTUP });
+            }
+            if let Some(signal) = pegasus_core::stop_requested() {
+                poison();
+                return Err(MpiError::Interrupted { signal, waiting: missing(&ready) });
+            }
+        }
+        Ok(Ranks {
+            world,
+            size,
+            local,
+            stall,
+            batches: 0,
+            pacer: Pacer::default(),
+            last_timing: None,
+        })
+    }
+
+    /// One batch over all ranks; see [`Ranks`].
+    fn run_batch(
+        &mut self,
+        what: Quantity,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        range: Range<u64>,
+        into: &mut TreeMerger,
+    ) -> Result<u64, MpiError> {
+        let m = scenarios.count as u64;
+        let started = Instant::now();
+        self.batches += 1;
+        let batch = self.batches;
+        let level = piece_level(&range, m, self.size as usize);
+        let all = pieces(&range, level);
+        broadcast(
+            &self.world,
+            Some(&Command::Batch {
+                id: batch,
+                statistics: what == Quantity::ObservationStatistics,
+                scenarios: *scenarios,
+                level,
+                thetas: thetas.to_vec(),
+            }),
+        )?;
+        let ranks = self.size as usize;
+        let mut queues = PieceQueues::new(all.clone(), ranks);
+        let mut out = vec![0usize; ranks];
+        let mut finished = vec![false; ranks];
+        let mut heard = vec![Instant::now(); ranks];
+        let mut computing = vec![Duration::ZERO; ranks];
+        let deal = |queues: &mut PieceQueues, rank: usize, out: &mut [usize], finished: &mut [bool]| {
+            if finished[rank] {
+                return;
+            }
+            match queues.next(rank) {
+                Some(index) => {
+                    out[rank] += 1;
+                    send(&self.world, rank as i32, &ToRank::Piece { batch, index });
+                }
+                None => {
+                    finished[rank] = true;
+                    send(&self.world, rank as i32, &ToRank::NoMore { batch });
+                }
+            }
+        };
+        for rank in 1..ranks {
+            for _ in 0..AHEAD {
+                deal(&mut queues, rank, &mut out, &mut finished);
+            }
+        }
+        let mut left = (all.end - all.start) as usize;
+        let mut steps = 0;
+        let mut mine: Option<(u64, Range<u64>, Instant)> = None;
+        let work = Work { what, scenarios, thetas };
+        while left > 0 {
+            while let Some((message, from)) = try_receive::<ToRoot>(&self.world, None)? {
+                let rank = from as usize;
+                heard[rank] = Instant::now();
+                match message {
+                    ToRoot::Done { batch: b, index, nodes, steps: s, compute_nanos } if b == batch => {
+                        take_piece(into, level, m, index, nodes, from)?;
+                        out[rank] = out[rank].saturating_sub(1);
+                        left -= 1;
+                        steps += s;
+                        computing[rank] += Duration::from_nanos(compute_nanos);
+                        deal(&mut queues, rank, &mut out, &mut finished);
+                    }
+                    ToRoot::Heartbeat | ToRoot::Done { .. } => {}
+                    ToRoot::Failed { message } => return Err(MpiError::RankFailed { rank: from, message }),
+                    ToRoot::Ready { .. } => {
+                        return Err(MpiError::Wire { rank: from, detail: "ready twice".into() });
+                    }
+                }
+            }
+            let silent: Vec<i32> = (1..ranks)
+                .filter(|&r| out[r] > 0 && heard[r].elapsed() > self.stall)
+                .map(|r| r as i32)
+                .collect();
+            if !silent.is_empty() {
+                return Err(MpiError::Silent { ranks: silent, waited: self.stall });
+            }
+            if let Some(signal) = pegasus_core::stop_requested() {
+                let waiting = (1..ranks).filter(|&r| out[r] > 0).map(|r| r as i32).collect();
+                return Err(MpiError::Interrupted { signal, waiting });
+            }
+            // Rank 0's own share, a slice at a time between the messages.
+            if mine.is_none() {
+                mine = queues.next(0).map(|index| {
+                    let id = NodeId { level, index };
+                    let span = id.range(m);
+                    (index, span.start.max(range.start)..span.end.min(range.end), Instant::now())
+                });
+            }
+            match &mut mine {
+                Some((_, rest, since)) => {
+                    steps += self.pacer.step(self.local.as_mut(), &work, rest, into)?;
+                    if rest.start == rest.end {
+                        computing[0] += since.elapsed();
+                        left -= 1;
+                        mine = None;
+                    }
+                }
+                None => idle(),
+            }
+        }
+        self.last_timing = Some(BatchTiming {
+            wall: started.elapsed(),
+            compute: computing.iter().copied().max().unwrap_or_default(),
+        });
+        Ok(steps)
+    }
+}
+
+/// Takes in the nodes of piece `index` that `from` computed: each inside the piece,
+/// together covering it.
+fn take_piece(
+    into: &mut TreeMerger,
+    level: u32,
+    m: u64,
+    index: u64,
+    nodes: Vec<(NodeId, Vec<pegasus_core::Cell>)>,
+    from: i32,
+) -> Result<(), MpiError> {
+    let piece = NodeId { level, index }.range(m);
+    let mut covered = 0;
+    for (id, _) in &nodes {
+        let r = id.range(m);
+        if r.start < piece.start || r.end > piece.end || r.start >= r.end {
+            return Err(MpiError::Wire {
+                rank: from,
+                detail: format!("a node outside piece {index}"),
+            });
+        }
+        covered += r.end - r.start;
+    }
+    if covered != piece.end - piece.start {
+        return Err(MpiError::Wire {
+            rank: from,
+            detail: format!("nodes that do not cover piece {index}"),
+        });
+    }
+    for (id, cells) in nodes {
+        into.insert(id, cells).map_err(|e| MpiError::Wire {
+            rank: from,
+            detail: e.to_string(),
+        })?;
+    }
+    Ok(())
+}
+
+fn missing(ready: &[bool]) -> Vec<i32> {
+    (0..ready.len()).filter(|&r| !ready[r]).map(|r| r as i32).collect()
+}
+
+/// Lets the other processes on this host run while waiting for a message.
+pub(crate) fn idle() {
+    std::thread::yield_now();
+}
+
+impl Evaluator for Ranks {
+    fn task(&self) -> &Task {
+        self.local.task()
+    }
+
+    fn backend(&self) -> BackendInfo {
+        BackendInfo {
+            name: "mpi",
+            workers: self.size as usize,
+        }
+    }
+
+    fn compute_range(
+        &mut self,
+        what: Quantity,
+        scenarios: &ScenarioSet,
+        thetas: &[f64],
+        range: Range<usize>,
+        into: &mut TreeMerger,
+    ) -> Result<u64, EvalError> {
+        check_batch(self.task(), scenarios, thetas)?;
+        let range = range.start as u64..range.end as u64;
+        self.run_batch(what, scenarios, thetas, range, into)
+            .inspect_err(|_| poison())
+            .map_err(|e| EvalError::Backend(Box::new(e)))
+    }
+
+    fn last_timing(&self) -> Option<BatchTiming> {
+        self.last_timing
+    }
+
+    fn failures(&self) -> usize {
+        self.local.failures()
+    }
+}
+
+impl Drop for Ranks {
+    fn drop(&mut self) {
+        if !super::poisoned() {
+            let _ = broadcast(&self.world, Some(&Command::Close));
+        }
+    }
+}
