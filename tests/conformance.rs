@@ -1,6 +1,6 @@
 //! The invariant, written once over every backend: the same task, θ and scenarios
-//! give the same f64s, bit for bit, on serial, threads and the farm, whatever the
-//! slicing, the noise cache, K, m, or a worker killed mid-batch.
+//! give the same f64s, bit for bit, on serial, threads, the farm and MPI ranks,
+//! whatever the scheduling, the noise cache, K, m, or a worker killed mid-batch.
 
 use std::sync::Mutex;
 use std::time::Duration;
@@ -91,17 +91,84 @@ fn on_every_backend(
     }
 }
 
-#[test]
-fn every_backend_gives_the_serial_bits_with_uneven_slices() {
+/// One batch every backend must agree on, bit for bit.
+struct Case {
+    name: &'static str,
+    env: &'static str,
+    scenarios: ScenarioSet,
+    thetas: Vec<f64>,
+    /// Observation statistics of the one candidate, rather than payoffs.
+    statistics: bool,
+}
+
+/// The batches of the conformance test: m not a multiple of any piece size, m
+/// smaller than the worker count, K = 1, a held-out set, many pieces, statistics.
+fn cases() -> Vec<Case> {
+    let case = |name, env, scenarios, k, statistics| Case {
+        name,
+        env,
+        scenarios,
+        thetas: candidates(env, k),
+        statistics,
+    };
+    vec![
+        case("cartpole, m = 97, K = 3", "cartpole", ScenarioSet::training(5, 97), 3, false),
+        case("pendulum, m = 97, K = 3", "pendulum", ScenarioSet::training(5, 97), 3, false),
+        case("pendulum, m = 1000, K = 2", "pendulum", ScenarioSet::training(5, 1000), 2, false),
+        case("cartpole, m = 1, K = 1", "cartpole", ScenarioSet::training(5, 1), 1, false),
+        case("cartpole, m = 3, K = 1", "cartpole", ScenarioSet::training(5, 3), 1, false),
+        case("pendulum held out, m = 13, K = 2", "pendulum", ScenarioSet::heldout(5, 13), 2, false),
+        case("cartpole statistics, m = 23", "cartpole", ScenarioSet::training(5, 23), 1, true),
+    ]
+}
+
+/// Every case's bits on evaluators from `build`, one environment at a time.
+fn all_case_bits(build: &mut dyn FnMut(&TaskSpec) -> Box<dyn Evaluator>) -> Vec<Vec<u64>> {
+    let cases = cases();
+    let mut bits = vec![Vec::new(); cases.len()];
     for env in ["cartpole", "pendulum"] {
-        let spec = spec(env, 97);
-        let thetas = candidates(env, 3);
-        on_every_backend(
-            env,
-            |e| batch_bits(e, &spec.scenarios, &thetas),
-            &spec,
-            None,
-        );
+        let mut evaluator = build(&spec(env, 64));
+        for (case, out) in cases.iter().zip(&mut bits).filter(|(c, _)| c.env == env) {
+            *out = case_bits(evaluator.as_mut(), case);
+        }
+    }
+    bits
+}
+
+fn case_bits(evaluator: &mut dyn Evaluator, case: &Case) -> Vec<u64> {
+    if !case.statistics {
+        return batch_bits(evaluator, &case.scenarios, &case.thetas);
+    }
+    let s = evaluator
+        .observation_statistics(&case.scenarios, &case.thetas)
+        .expect("statistics");
+    assert!(s.count > case.scenarios.count as f64);
+    let mut all = vec![s.count.to_bits()];
+    all.extend(bits(&s.sum));
+    all.extend(bits(&s.sum_squares));
+    all
+}
+
+/// The invariant, over every backend: serial, threads 1–3, farm W = 1–4 and (with
+/// the `mpi` feature) mpi np = 1–4 over local threads and local farms, through
+/// shared memory and TCP, give the serial bits on every case.
+#[test]
+fn every_backend_gives_the_same_bits_on_every_case() {
+    let _one_farm_at_a_time = FARMS.lock().unwrap_or_else(|e| e.into_inner());
+    let mut layouts = backends().into_iter();
+    let reference_spec = layouts.next().expect("a reference backend");
+    let reference = all_case_bits(&mut |spec| build_evaluator(spec, &reference_spec).expect("build"));
+    let compare = |what: &str, got: Vec<Vec<u64>>| {
+        for (case, (got, expected)) in cases().iter().zip(got.iter().zip(&reference)) {
+            assert_eq!(got, expected, "{what}: {}", case.name);
+        }
+    };
+    for b in layouts {
+        compare(&name(&b), all_case_bits(&mut |spec| build_evaluator(spec, &b).expect("build")));
+    }
+    #[cfg(feature = "mpi")]
+    for layout in mpi::layouts() {
+        compare(&layout.to_string(), mpi::case_bits_under_mpirun(&layout));
     }
 }
 
@@ -133,52 +200,15 @@ fn the_noise_cache_changes_no_bits() {
 }
 
 #[test]
-fn one_candidate_and_fewer_scenarios_than_workers() {
-    for m in [1, 2] {
-        let spec = spec("cartpole", m);
-        let theta = candidates("cartpole", 1);
-        on_every_backend(
-            &format!("K = 1, m = {m}"),
-            |e| batch_bits(e, &spec.scenarios, &theta),
-            &spec,
-            None,
-        );
-    }
-}
-
-#[test]
-fn an_empty_batch_has_no_values_and_held_out_sets_work_alike() {
+fn an_empty_batch_has_no_values() {
     let spec = spec("pendulum", 9);
-    let heldout = ScenarioSet::heldout(5, 13);
-    let thetas = candidates("pendulum", 2);
     on_every_backend(
         "empty batch",
         |e| {
             let empty = e.evaluate(&spec.scenarios, &[]).expect("an empty batch");
             assert_eq!(empty.candidates(), 0);
             assert_eq!(empty.values().expect("no faults"), &[] as &[f64]);
-            batch_bits(e, &heldout, &thetas)
-        },
-        &spec,
-        None,
-    );
-}
-
-#[test]
-fn observation_statistics_are_the_same_everywhere() {
-    let spec = spec("cartpole", 23);
-    let theta = candidates("cartpole", 1);
-    on_every_backend(
-        "observation statistics",
-        |e| {
-            let s = e
-                .observation_statistics(&spec.scenarios, &theta)
-                .expect("statistics");
-            assert!(s.count > 23.0);
-            let mut all = vec![s.count.to_bits()];
-            all.extend(bits(&s.sum));
-            all.extend(bits(&s.sum_squares));
-            all
+            vec![]
         },
         &spec,
         None,
@@ -234,5 +264,96 @@ fn a_worker_killed_mid_batch_changes_no_bits() {
             name(&b)
         );
         assert_eq!(got, expected, "{}", name(&b));
+    }
+}
+
+/// MPI layouts, each run by starting this test binary under `mpirun` with
+/// [`mpi::rank_of_a_conformance_job`] as the entry point of every rank.
+#[cfg(feature = "mpi")]
+pub mod mpi {
+    use super::*;
+
+    /// One MPI job's shape.
+    pub struct Layout {
+        pub ranks: usize,
+        pub local: BackendKind,
+        pub workers: usize,
+        pub tcp: bool,
+    }
+
+    impl std::fmt::Display for Layout {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(
+                f,
+                "mpi np {} over local {:?} {} ({})",
+                self.ranks,
+                self.local,
+                self.workers,
+                if self.tcp { "tcp" } else { "shared memory" }
+            )
+        }
+    }
+
+    /// np 1–4 over local threads and local farms, through shared memory and TCP.
+    pub fn layouts() -> Vec<Layout> {
+        let mut all = Vec::new();
+        for tcp in [false, true] {
+            for ranks in 1..=4 {
+                all.push(Layout { ranks, local: BackendKind::Inproc, workers: 1 + ranks % 2, tcp });
+                all.push(Layout { ranks, local: BackendKind::Farm, workers: 2, tcp });
+            }
+        }
+        all
+    }
+
+    const LAYOUT_VAR: &str = "PEGASUS_CONFORMANCE_LAYOUT";
+    const OUT_VAR: &str = "PEGASUS_CONFORMANCE_OUT";
+
+    /// Runs every case under `mpirun` in `layout` and returns rank 0's bits.
+    pub fn case_bits_under_mpirun(layout: &Layout) -> Vec<Vec<u64>> {
+        let dir = crate::common::Scratch::new("mpi-conformance");
+        let out = dir.join("bits.json");
+        let mut command = crate::common::mpirun(layout.ranks, layout.tcp);
+        command
+            .arg(std::env::current_exe().expect("this test binary"))
+            .args(["conformance::mpi::rank_of_a_conformance_job", "--exact", "--include-ignored"])
+            .args(["--test-threads", "1", "--quiet"])
+            .env(LAYOUT_VAR, format!("{:?},{}", layout.local, layout.workers))
+            .env(OUT_VAR, &out);
+        let output = crate::common::finish(command.spawn().expect("mpirun"), 120);
+        assert!(
+            output.status.success(),
+            "{layout}: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let text = std::fs::read_to_string(&out).expect("rank 0 wrote its bits");
+        serde_json::from_str(&text).expect("bits")
+    }
+
+    /// Every rank of a job that [`case_bits_under_mpirun`] starts: rank 0 evaluates
+    /// every case on the mpi backend and writes the bits; the others serve it.
+    #[test]
+    #[ignore = "the entry point of the ranks of the MPI conformance jobs, run under mpirun"]
+    fn rank_of_a_conformance_job() {
+        let (Ok(layout), Ok(out)) = (std::env::var(LAYOUT_VAR), std::env::var(OUT_VAR)) else {
+            panic!("run by every_backend_gives_the_same_bits_on_every_case under mpirun");
+        };
+        let (local, workers) = layout.split_once(',').expect("local,workers");
+        let local = if local == "Farm" { BackendKind::Farm } else { BackendKind::Inproc };
+        let mpi = BackendSpec {
+            kind: BackendKind::Mpi,
+            local,
+            ..backend(BackendKind::Mpi, workers.parse().expect("workers"))
+        };
+        let code = pegasus_session::run_as_rank(&mpi, || {
+            // A failure must still end the job, not leave the other ranks waiting.
+            let run = std::panic::catch_unwind(|| {
+                let bits = all_case_bits(&mut |spec| build_evaluator(spec, &mpi).expect("build"));
+                std::fs::write(&out, serde_json::to_string(&bits).expect("json"))
+                    .expect("write bits");
+            });
+            u8::from(run.is_err())
+        });
+        assert_eq!(code, 0);
     }
 }

@@ -195,3 +195,18 @@ pub fn assert_no_farm_leftovers(pid: u32) {
     let dirs = names_starting_with(&std::env::temp_dir().join("pegasus-farm"), &tag);
     assert!(dirs.is_empty(), "run directories left: {dirs:?}");
 }
+
+/// `mpirun -np ranks` as the tests run it: as root, oversubscribed (more ranks than
+/// cores), and through TCP alone when `tcp` (the path between hosts).
+#[cfg(feature = "mpi")]
+pub fn mpirun(ranks: usize, tcp: bool) -> Command {
+    let mut command = Command::new("mpirun");
+    command
+        .args(["--allow-run-as-root", "--oversubscribe", "-np", &ranks.to_string()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    if tcp {
+        command.args(["--mca", "btl", "self,tcp"]);
+    }
+    command
+}

@@ -74,6 +74,9 @@ pub enum MpiError {
         /// Ranks that had pieces out.
         waiting: Vec<i32>,
     },
+    /// A second MPI backend while one is open.
+    #[error("one MPI backend at a time: the ranks serve a single task")]
+    AlreadyOpen,
     /// This rank's local backend failed.
     #[error(transparent)]
     Local(#[from] pegasus_core::EvalError),

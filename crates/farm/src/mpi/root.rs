@@ -1,6 +1,7 @@
 //! Rank 0's side: the [`Evaluator`] over all ranks.
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use mpi::topology::{Communicator, SimpleCommunicator};
@@ -44,6 +45,9 @@ impl Ranks {
     /// until all are ready with the same task (their probe payoffs equal `local`'s).
     /// A rank silent for longer than `stall` while it computes is taken for lost.
     pub fn open(spec: &TaskSpec, local: Box<dyn Evaluator>, stall: Duration) -> Result<Ranks, MpiError> {
+        if OPEN.swap(true, Ordering::SeqCst) {
+            return Err(MpiError::AlreadyOpen);
+        }
         let world = SimpleCommunicator::world();
         let size = world.size();
         broadcast(&world, Some(&Command::Open { spec: spec.to_json() }))?;
@@ -303,5 +307,9 @@ impl Drop for Ranks {
         if !super::poisoned() {
             let _ = broadcast(&self.world, Some(&Command::Close));
         }
+        OPEN.store(false, Ordering::SeqCst);
     }
 }
+
+/// Whether a [`Ranks`] is open: the ranks serve one at a time.
+static OPEN: AtomicBool = AtomicBool::new(false);

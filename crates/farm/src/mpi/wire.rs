@@ -7,6 +7,8 @@
 
 use mpi::point_to_point::{Destination, MatchedReceiveVec, Source};
 use mpi::topology::{Communicator, SimpleCommunicator};
+use std::time::{Duration, Instant};
+
 use mpi::traits::Root;
 use pegasus_core::{Cell, NodeId, ScenarioSet};
 use serde::{Deserialize, Serialize};
@@ -83,19 +85,43 @@ pub(crate) fn decode<T: DeserializeOwned>(bytes: &[u8], from: i32) -> Result<T, 
     }
 }
 
-/// Rank 0 sends `command` to every rank; every other rank receives it (blocking).
+/// Rank 0 sends `command` to every rank; every other rank waits for it. The wait
+/// is a non-blocking broadcast tested in a loop that sleeps once it has spun for a
+/// while: a rank between batches leaves its core to the other processes of its host
+/// (a blocking MPI call would busy-poll it).
 pub(crate) fn broadcast(world: &SimpleCommunicator, command: Option<&Command>) -> Result<Command, MpiError> {
     let root = world.process_at_rank(0);
     let mut bytes = command.map(encode).unwrap_or_default();
     let mut len = bytes.len() as u64;
-    root.broadcast_into(&mut len);
+    mpi::request::scope(|scope| {
+        let mut request = root.immediate_broadcast_into(scope, &mut len);
+        let started = Instant::now();
+        loop {
+            match request.test() {
+                Ok(_) => break,
+                Err(pending) => request = pending,
+            }
+            if started.elapsed() < SPIN {
+                std::thread::yield_now();
+            } else {
+                std::thread::sleep(NAP);
+            }
+        }
+    });
     bytes.resize(usize::try_from(len).unwrap_or(0), 0);
-    root.broadcast_into(&mut bytes[..]);
+    mpi::request::scope(|scope| {
+        root.immediate_broadcast_into(scope, &mut bytes[..]).wait();
+    });
     match command {
         Some(command) => Ok(command.clone()),
         None => decode(&bytes, 0),
     }
 }
+
+/// How long a waiting rank spins before it naps between tests.
+const SPIN: Duration = Duration::from_millis(1);
+/// One nap.
+const NAP: Duration = Duration::from_micros(100);
 
 /// Sends `message` to `rank`.
 pub(crate) fn send<T: Serialize>(world: &SimpleCommunicator, rank: i32, message: &T) {
