@@ -231,3 +231,28 @@ fn every_environment_refuses_states_and_actions_of_the_wrong_length() {
         );
     }
 }
+
+/// A default build (no MPI) refuses `--backend mpi` with the way to get it; a build
+/// with MPI run outside mpirun is a single rank of its own.
+#[test]
+fn the_mpi_backend_of_a_build_without_mpi_says_how_to_get_it() {
+    let dir = Scratch::new("no-mpi");
+    let policy = dir.write("p.json", CARTPOLE_POLICY);
+    let output = run(&eval_args(&policy, &["--backend", "mpi", "--json"]));
+    if cfg!(feature = "mpi") {
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let json: serde_json::Value = serde_json::from_slice(&output.stdout).expect("json");
+        assert_eq!(json["backend"], "mpi");
+        assert_eq!(json["workers"], 1);
+    } else {
+        assert_user_error(output, "--features mpi");
+    }
+    assert_user_error(
+        run(&eval_args(&policy, &["--backend", "mpi", "--local", "mpi"])),
+        "--local",
+    );
+}

@@ -112,13 +112,55 @@ fn cases() -> Vec<Case> {
         statistics,
     };
     vec![
-        case("cartpole, m = 97, K = 3", "cartpole", ScenarioSet::training(5, 97), 3, false),
-        case("pendulum, m = 97, K = 3", "pendulum", ScenarioSet::training(5, 97), 3, false),
-        case("pendulum, m = 1000, K = 2", "pendulum", ScenarioSet::training(5, 1000), 2, false),
-        case("cartpole, m = 1, K = 1", "cartpole", ScenarioSet::training(5, 1), 1, false),
-        case("cartpole, m = 3, K = 1", "cartpole", ScenarioSet::training(5, 3), 1, false),
-        case("pendulum held out, m = 13, K = 2", "pendulum", ScenarioSet::heldout(5, 13), 2, false),
-        case("cartpole statistics, m = 23", "cartpole", ScenarioSet::training(5, 23), 1, true),
+        case(
+            "cartpole, m = 97, K = 3",
+            "cartpole",
+            ScenarioSet::training(5, 97),
+            3,
+            false,
+        ),
+        case(
+            "pendulum, m = 97, K = 3",
+            "pendulum",
+            ScenarioSet::training(5, 97),
+            3,
+            false,
+        ),
+        case(
+            "pendulum, m = 1000, K = 2",
+            "pendulum",
+            ScenarioSet::training(5, 1000),
+            2,
+            false,
+        ),
+        case(
+            "cartpole, m = 1, K = 1",
+            "cartpole",
+            ScenarioSet::training(5, 1),
+            1,
+            false,
+        ),
+        case(
+            "cartpole, m = 3, K = 1",
+            "cartpole",
+            ScenarioSet::training(5, 3),
+            1,
+            false,
+        ),
+        case(
+            "pendulum held out, m = 13, K = 2",
+            "pendulum",
+            ScenarioSet::heldout(5, 13),
+            2,
+            false,
+        ),
+        case(
+            "cartpole statistics, m = 23",
+            "cartpole",
+            ScenarioSet::training(5, 23),
+            1,
+            true,
+        ),
     ]
 }
 
@@ -157,14 +199,18 @@ fn every_backend_gives_the_same_bits_on_every_case() {
     let _one_farm_at_a_time = FARMS.lock().unwrap_or_else(|e| e.into_inner());
     let mut layouts = backends().into_iter();
     let reference_spec = layouts.next().expect("a reference backend");
-    let reference = all_case_bits(&mut |spec| build_evaluator(spec, &reference_spec).expect("build"));
+    let reference =
+        all_case_bits(&mut |spec| build_evaluator(spec, &reference_spec).expect("build"));
     let compare = |what: &str, got: Vec<Vec<u64>>| {
         for (case, (got, expected)) in cases().iter().zip(got.iter().zip(&reference)) {
             assert_eq!(got, expected, "{what}: {}", case.name);
         }
     };
     for b in layouts {
-        compare(&name(&b), all_case_bits(&mut |spec| build_evaluator(spec, &b).expect("build")));
+        compare(
+            &name(&b),
+            all_case_bits(&mut |spec| build_evaluator(spec, &b).expect("build")),
+        );
     }
     #[cfg(feature = "mpi")]
     for layout in mpi::layouts() {
@@ -299,8 +345,18 @@ pub mod mpi {
         let mut all = Vec::new();
         for tcp in [false, true] {
             for ranks in 1..=4 {
-                all.push(Layout { ranks, local: BackendKind::Inproc, workers: 1 + ranks % 2, tcp });
-                all.push(Layout { ranks, local: BackendKind::Farm, workers: 2, tcp });
+                all.push(Layout {
+                    ranks,
+                    local: BackendKind::Inproc,
+                    workers: 1 + ranks % 2,
+                    tcp,
+                });
+                all.push(Layout {
+                    ranks,
+                    local: BackendKind::Farm,
+                    workers: 2,
+                    tcp,
+                });
             }
         }
         all
@@ -316,14 +372,19 @@ pub mod mpi {
         let mut command = crate::common::mpirun(layout.ranks, layout.tcp);
         command
             .arg(std::env::current_exe().expect("this test binary"))
-            .args(["conformance::mpi::rank_of_a_conformance_job", "--exact", "--include-ignored"])
-            .args(["--test-threads", "1", "--quiet"])
+            .args([
+                "conformance::mpi::rank_of_a_conformance_job",
+                "--exact",
+                "--include-ignored",
+            ])
+            .args(["--test-threads", "1", "--quiet", "--nocapture"])
             .env(LAYOUT_VAR, format!("{:?},{}", layout.local, layout.workers))
             .env(OUT_VAR, &out);
         let output = crate::common::finish(command.spawn().expect("mpirun"), 120);
         assert!(
             output.status.success(),
-            "{layout}: {}",
+            "{layout}: {}{}",
+            String::from_utf8_lossy(&output.stdout),
             String::from_utf8_lossy(&output.stderr)
         );
         let text = std::fs::read_to_string(&out).expect("rank 0 wrote its bits");
@@ -339,7 +400,11 @@ pub mod mpi {
             panic!("run by every_backend_gives_the_same_bits_on_every_case under mpirun");
         };
         let (local, workers) = layout.split_once(',').expect("local,workers");
-        let local = if local == "Farm" { BackendKind::Farm } else { BackendKind::Inproc };
+        let local = if local == "Farm" {
+            BackendKind::Farm
+        } else {
+            BackendKind::Inproc
+        };
         let mpi = BackendSpec {
             kind: BackendKind::Mpi,
             local,

@@ -12,6 +12,8 @@ mod first_contact;
 mod gymnasium_fixtures;
 mod hostile_input;
 mod lqg;
+#[cfg(feature = "mpi")]
+mod mpi_faults;
 mod optimizers;
 mod reference_fixtures;
 mod signals;

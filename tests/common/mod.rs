@@ -202,7 +202,12 @@ pub fn assert_no_farm_leftovers(pid: u32) {
 pub fn mpirun(ranks: usize, tcp: bool) -> Command {
     let mut command = Command::new("mpirun");
     command
-        .args(["--allow-run-as-root", "--oversubscribe", "-np", &ranks.to_string()])
+        .args([
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "-np",
+            &ranks.to_string(),
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     if tcp {

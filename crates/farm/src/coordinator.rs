@@ -6,6 +6,7 @@
 use std::collections::HashMap;
 use std::ffi::OsString;
 use std::ops::Range;
+use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -258,7 +259,11 @@ impl Farm {
             .args(["--slot", &slot.to_string()])
             .args(["--parent-pid", &std::process::id().to_string()])
             .stdin(Stdio::null())
-            .stdout(Stdio::null());
+            .stdout(Stdio::null())
+            // A group of its own: a signal meant for the coordinator's group (Ctrl-C,
+            // mpirun ending a job) reaches the coordinator alone, which stops its
+            // workers itself; a worker whose coordinator dies cleans up (PDEATHSIG).
+            .process_group(0);
         let child = command.spawn().map_err(|source| FarmError::Spawn {
             slot,
             program: self.options.program.display().to_string(),

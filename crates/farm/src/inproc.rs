@@ -6,8 +6,8 @@ use std::sync::Mutex;
 
 use pegasus_core::reduction::{Node, reduce};
 use pegasus_core::{
-    BackendInfo, EvalError, Evaluator, NodeId, NoiseCache, PieceQueues, Quantity,
-    ScenarioSet, Task, TreeMerger, check_batch, piece_level, pieces,
+    BackendInfo, EvalError, Evaluator, NodeId, NoiseCache, PieceQueues, Quantity, ScenarioSet,
+    Task, TreeMerger, check_batch, piece_level, pieces,
 };
 
 /// Evaluates batches on the calling thread (`threads = 1`) or on scoped threads,

@@ -104,7 +104,7 @@ impl Drop for RunSpace {
 }
 
 /// Removes the shared memory and the root directory of one namespace.
-fn remove_namespace(prefix: &str, root: &Path) {
+pub(crate) fn remove_namespace(prefix: &str, root: &Path) {
     if let Ok(entries) = std::fs::read_dir(SHM_DIR) {
         for entry in entries.flatten() {
             if entry.file_name().to_string_lossy().starts_with(prefix) {

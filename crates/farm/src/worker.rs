@@ -79,7 +79,18 @@ impl WorkerOptions {
 type ResultPublisher = Publisher<ipc::Service, [f64], ResultHeader>;
 
 /// Runs a worker until the coordinator sends stop (`Ok`) or disappears.
+///
+/// A worker whose coordinator died without cleaning up (killed, or its host rank
+/// lost) removes the run's shared memory and files on its way out.
 pub fn serve(options: &WorkerOptions) -> Result<(), FarmError> {
+    let result = serve_run(options);
+    if parent_alive(options.parent_pid).is_err() {
+        remove_orphaned(options);
+    }
+    result
+}
+
+fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
     die_with_parent(options.parent_pid)?;
     iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Fatal);
 
@@ -112,7 +123,9 @@ pub fn serve(options: &WorkerOptions) -> Result<(), FarmError> {
         .max_loaned_samples(4)
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .set_backpressure_handler(|info: &iceoryx2::port::BackpressureInfo| {
-            if info.elapsed_time > SEND_TIMEOUT {
+            // A full buffer of a coordinator that is gone never empties: a worker
+            // told to stop gives up at once.
+            if info.elapsed_time > SEND_TIMEOUT || pegasus_core::stop_requested().is_some() {
                 BackpressureAction::DiscardDataAndFail
             } else {
                 BackpressureAction::Retry
@@ -236,6 +249,7 @@ pub fn serve(options: &WorkerOptions) -> Result<(), FarmError> {
         let Some(current) = batch.as_mut().filter(|b| !b.queue.is_empty()) else {
             let arrived = || requests.has_samples().unwrap_or(true);
             if !spin_then_block(&woken, spin, IDLE_TICK, arrived)? {
+                exit_if_told(options);
                 parent_alive(options.parent_pid)?;
             }
             continue;
@@ -438,6 +452,7 @@ impl Outbox<'_> {
         let mut heartbeat = || {
             if last_beat.elapsed() >= HEARTBEAT {
                 last_beat = Instant::now();
+                exit_if_told(self.options);
                 if let Err(e) = self.send_header(self.header(ResultKind::Heartbeat)) {
                     beat_error.get_or_insert(e);
                 }
@@ -491,15 +506,41 @@ impl Outbox<'_> {
     }
 }
 
-/// Asks the kernel to kill this process when its parent dies, then checks that the
-/// parent is still the coordinator (it may have died before the request).
+/// Asks the kernel for a SIGTERM when the parent dies, then checks that the parent
+/// is still the coordinator (it may have died before the request). SIGTERM only
+/// sets the stop flag: a computing worker sees it within a heartbeat period and
+/// leaves through [`exit_if_told`], an idle one within a tick.
 fn die_with_parent(parent_pid: u32) -> Result<(), FarmError> {
+    extern "C" fn on_term(signal: libc::c_int) {
+        pegasus_core::request_stop(signal);
+    }
+    // SAFETY: the handler does one atomic store, which is async-signal-safe.
     unsafe {
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+        let mut action: libc::sigaction = std::mem::zeroed();
+        action.sa_sigaction = on_term as *const () as libc::sighandler_t;
+        libc::sigemptyset(&mut action.sa_mask);
+        libc::sigaction(libc::SIGTERM, &action, std::ptr::null_mut());
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
         // Ctrl-C reaches the whole process group: only the coordinator decides.
         libc::signal(libc::SIGINT, libc::SIG_IGN);
     }
     parent_alive(parent_pid)
+}
+
+/// Exits at once after a SIGTERM: removing the run's files first if the coordinator
+/// is gone (no one else will), exiting as SIGTERM's default would otherwise.
+fn exit_if_told(options: &WorkerOptions) {
+    if pegasus_core::stop_requested().is_some() {
+        if parent_alive(options.parent_pid).is_err() {
+            remove_orphaned(options);
+        }
+        std::process::exit(128 + libc::SIGTERM);
+    }
+}
+
+/// Removes the namespace of a run whose coordinator is gone.
+fn remove_orphaned(options: &WorkerOptions) {
+    crate::run_space::remove_namespace(&options.prefix, &options.root);
 }
 
 fn parent_alive(parent_pid: u32) -> Result<(), FarmError> {

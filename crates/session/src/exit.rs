@@ -85,8 +85,8 @@ pub fn exit_for(err: &(dyn Error + 'static)) -> u8 {
                 line = stopped.to_string();
             }
             #[cfg(feature = "mpi")]
-            if let Some(lost @ pegasus_farm::mpi::MpiError::Interrupted { .. }) = e.downcast_ref() {
-                line = format!("{line} ({lost})");
+            if let Some(lost) = lost_ranks(e) {
+                line = format!("{line} {lost}");
             }
             cause = e.source();
         }
@@ -95,4 +95,21 @@ pub fn exit_for(err: &(dyn Error + 'static)) -> u8 {
     }
     crate::run::tell_user(format_args!("error: {}", one_line(err)));
     1
+}
+
+/// The ranks an MPI batch was waiting for when a signal stopped it.
+#[cfg(feature = "mpi")]
+fn lost_ranks<'a>(e: &'a (dyn Error + 'static)) -> Option<&'a pegasus_farm::mpi::MpiError> {
+    use pegasus_core::EvalError;
+    let eval = match e.downcast_ref::<crate::SessionError>() {
+        Some(crate::SessionError::Eval(eval)) => eval,
+        _ => e.downcast_ref::<EvalError>()?,
+    };
+    let EvalError::Backend(inner) = eval else {
+        return None;
+    };
+    match inner.downcast_ref()? {
+        lost @ pegasus_farm::mpi::MpiError::Interrupted { .. } => Some(lost),
+        _ => None,
+    }
 }

@@ -34,6 +34,9 @@ pub enum MpiError {
     /// This process was not started by `mpirun`, or MPI failed to start.
     #[error("MPI did not start (run under mpirun -np N)")]
     NoMpi,
+    /// The MPI library cannot take calls from two threads in turn.
+    #[error("this MPI library does not support MPI_THREAD_SERIALIZED")]
+    Threading,
     /// Ranks silent for too long.
     #[error("rank {} was silent for {waited:?} and is taken for lost", list(ranks))]
     Silent {
@@ -67,7 +70,10 @@ pub enum MpiError {
         detail: String,
     },
     /// Stopped by a signal (`mpirun` sends SIGTERM to every rank when one dies).
-    #[error("stopped by signal {signal} while waiting for rank {} (mpirun ends every rank when one dies)", list(waiting))]
+    #[error(
+        "while waiting for rank {}: mpirun stops every rank when one dies",
+        list(waiting)
+    )]
     Interrupted {
         /// The signal.
         signal: i32,
@@ -85,7 +91,11 @@ pub enum MpiError {
 fn list(ranks: &[i32]) -> String {
     match ranks {
         [] => "none".into(),
-        _ => ranks.iter().map(i32::to_string).collect::<Vec<_>>().join(", "),
+        _ => ranks
+            .iter()
+            .map(i32::to_string)
+            .collect::<Vec<_>>()
+            .join(", "),
     }
 }
 
@@ -100,6 +110,9 @@ fn poisoned() -> bool {
     POISONED.load(Ordering::SeqCst)
 }
 
+/// How long rank 0 waits for the other ranks to take the end of the job.
+const EXIT_PATIENCE: Duration = Duration::from_secs(10);
+
 /// The MPI environment of this process, from start to [`finish`].
 pub struct World {
     universe: mpi::environment::Universe,
@@ -108,7 +121,12 @@ pub struct World {
 impl World {
     /// Starts MPI.
     pub fn start() -> Result<World, MpiError> {
-        let universe = mpi::initialize().ok_or(MpiError::NoMpi)?;
+        // Serialized: a rank's heartbeat thread makes MPI calls too, one at a time.
+        let (universe, threading) =
+            mpi::initialize_with_threading(mpi::Threading::Serialized).ok_or(MpiError::NoMpi)?;
+        if threading < mpi::Threading::Serialized {
+            return Err(MpiError::Threading);
+        }
         Ok(World { universe })
     }
 
@@ -128,10 +146,22 @@ impl World {
     pub fn finish(self, code: i32) -> i32 {
         let world = SimpleCommunicator::world();
         if poisoned() {
+            let _serial = wire::serialized();
             world.abort(code.max(1));
         }
         if world.rank() == 0 {
-            let _ = wire::broadcast(&world, Some(&wire::Command::Exit));
+            let started = std::time::Instant::now();
+            let mut patience = || match started.elapsed() > EXIT_PATIENCE {
+                true => Err(MpiError::Silent {
+                    ranks: Vec::new(),
+                    waited: EXIT_PATIENCE,
+                }),
+                false => Ok(()),
+            };
+            if wire::broadcast(&world, Some(&wire::Command::Exit), &mut patience).is_err() {
+                let _serial = wire::serialized();
+                world.abort(code.max(1));
+            }
         }
         drop(self.universe);
         code

@@ -2,6 +2,8 @@
 //! sends, compute the pieces it deals, send back their nodes.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use mpi::topology::{Communicator, SimpleCommunicator};
@@ -9,12 +11,48 @@ use pegasus_core::{Evaluator, NodeId, Quantity, TaskSpec, TreeMerger};
 
 use super::MpiError;
 use super::pace::{Pacer, Work};
-use super::root::idle;
+use super::root::Idle;
 use super::wire::{Command, ToRank, ToRoot, broadcast, send, try_receive};
 use crate::protocol::probe_payoffs;
 
-/// How often a computing rank says it is alive.
+/// How often a rank says it is alive, computing or waiting.
 const HEARTBEAT: Duration = Duration::from_millis(100);
+
+/// Sends [`ToRoot::Heartbeat`] every [`HEARTBEAT`] from a thread of its own, so that
+/// a rank is heard from however long its local backend takes over a slice (a
+/// local farm replacing a worker) and while it waits for a command (rank 0 then
+/// names the ranks it has not heard from). Stops when dropped.
+pub(crate) struct Heartbeat {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Heartbeat {
+    pub fn start() -> Heartbeat {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let world = SimpleCommunicator::world();
+            while !flag.load(Ordering::SeqCst) {
+                std::thread::sleep(HEARTBEAT);
+                send(&world, 0, &ToRoot::Heartbeat);
+            }
+        });
+        Heartbeat {
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for Heartbeat {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
 
 /// Builds a rank's local backend for a task spec; `Err` holds the reason.
 pub type BuildLocal<'a> = dyn FnMut(&TaskSpec) -> Result<Box<dyn Evaluator>, String> + 'a;
@@ -25,10 +63,15 @@ pub type BuildLocal<'a> = dyn FnMut(&TaskSpec) -> Result<Box<dyn Evaluator>, Str
 pub fn serve_rank(build: &mut BuildLocal<'_>) -> Result<(), MpiError> {
     let world = SimpleCommunicator::world();
     let rank = world.rank();
+    let _heartbeat = Heartbeat::start();
     let mut local: Option<Box<dyn Evaluator>> = None;
     let mut pacer = Pacer::default();
+    // Rank 0 deals a batch's pieces as soon as it has broadcast it, so they can
+    // arrive while this rank still finishes the batch before: kept for their batch.
+    let mut early = VecDeque::new();
+    let mut nothing = || Ok(());
     loop {
-        let failure = match broadcast(&world, None)? {
+        let failure = match broadcast(&world, None, &mut nothing)? {
             Command::Exit => return Ok(()),
             Command::Close => {
                 local = None;
@@ -49,15 +92,30 @@ pub fn serve_rank(build: &mut BuildLocal<'_>) -> Result<(), MpiError> {
                     Err(message) => Some(message),
                 }
             }
-            Command::Batch { id, statistics, scenarios, level, thetas } => match local.as_mut() {
+            Command::Batch {
+                id,
+                statistics,
+                scenarios,
+                level,
+                thetas,
+            } => match local.as_mut() {
                 None => Some("a batch before any task".to_string()),
                 Some(evaluator) => {
                     let what = match statistics {
                         true => Quantity::ObservationStatistics,
                         false => Quantity::Payoffs,
                     };
-                    let work = Work { what, scenarios: &scenarios, thetas: &thetas };
-                    run_batch(&world, evaluator.as_mut(), &mut pacer, &work, id, level)
+                    let work = Work {
+                        what,
+                        scenarios: &scenarios,
+                        thetas: &thetas,
+                    };
+                    let batch = Batch {
+                        id,
+                        level,
+                        early: &mut early,
+                    };
+                    run_batch(&world, evaluator.as_mut(), &mut pacer, &work, batch)
                         .err()
                         .map(|e| e.to_string())
                 }
@@ -70,40 +128,63 @@ pub fn serve_rank(build: &mut BuildLocal<'_>) -> Result<(), MpiError> {
     }
 }
 
-/// Computes the pieces rank 0 deals for batch `batch` until it says there are no more.
+/// A batch as a rank sees it.
+struct Batch<'a> {
+    id: u64,
+    level: u32,
+    /// Messages of later batches that came while an earlier one was computed.
+    early: &'a mut VecDeque<ToRank>,
+}
+
+/// Computes the pieces rank 0 deals for the batch until it says there are no more.
 fn run_batch(
     world: &SimpleCommunicator,
     local: &mut dyn Evaluator,
     pacer: &mut Pacer,
     work: &Work<'_>,
-    batch: u64,
-    level: u32,
+    current: Batch<'_>,
 ) -> Result<(), MpiError> {
+    let Batch {
+        id: batch,
+        level,
+        early,
+    } = current;
     let m = work.scenarios.count as u64;
     let dim = local.task().dim().max(1);
     let rows = work.what.rows(local.task(), work.thetas.len() / dim);
     let mut queue = VecDeque::new();
     let mut no_more = false;
-    let mut last_sent = Instant::now();
-    let take_messages = |queue: &mut VecDeque<u64>, no_more: &mut bool| -> Result<(), MpiError> {
-        while let Some((message, _)) = try_receive::<ToRank>(world, Some(0))? {
-            match message {
-                ToRank::Piece { batch: b, index } if b == batch => queue.push_back(index),
-                ToRank::NoMore { batch: b } if b == batch => *no_more = true,
-                _ => {}
+    let mut idle = Idle::new();
+    let mut arrived: VecDeque<ToRank> = std::mem::take(early);
+    let mut take_messages =
+        |queue: &mut VecDeque<u64>, no_more: &mut bool| -> Result<(), MpiError> {
+            while let Some((message, _)) = try_receive::<ToRank>(world, Some(0))? {
+                arrived.push_back(message);
             }
-        }
-        Ok(())
-    };
+            for message in arrived.drain(..) {
+                match message {
+                    ToRank::Piece { batch: b, index } if b == batch => queue.push_back(index),
+                    ToRank::NoMore { batch: b } if b == batch => *no_more = true,
+                    later @ (ToRank::Piece { batch: b, .. } | ToRank::NoMore { batch: b })
+                        if b > batch =>
+                    {
+                        early.push_back(later)
+                    }
+                    _ => {} // of an earlier batch
+                }
+            }
+            Ok(())
+        };
     loop {
         take_messages(&mut queue, &mut no_more)?;
         let Some(index) = queue.pop_front() else {
             if no_more {
                 return Ok(());
             }
-            idle();
+            idle.wait();
             continue;
         };
+        idle.reset();
         let started = Instant::now();
         let mut rest = NodeId { level, index }.range(m);
         let mut merger = TreeMerger::new(rows, m);
@@ -111,10 +192,6 @@ fn run_batch(
         while rest.start < rest.end {
             steps += pacer.step(local, work, &mut rest, &mut merger)?;
             take_messages(&mut queue, &mut no_more)?;
-            if last_sent.elapsed() >= HEARTBEAT {
-                send(world, 0, &ToRoot::Heartbeat);
-                last_sent = Instant::now();
-            }
         }
         send(
             world,
@@ -127,6 +204,5 @@ fn run_batch(
                 compute_nanos: started.elapsed().as_nanos() as u64,
             },
         );
-        last_sent = Instant::now();
     }
 }

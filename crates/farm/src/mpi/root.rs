@@ -32,6 +32,8 @@ pub struct Ranks {
     batches: u64,
     pacer: Pacer,
     last_timing: Option<BatchTiming>,
+    /// When each rank was last heard from.
+    heard: Vec<Instant>,
 }
 
 impl std::fmt::Debug for Ranks {
@@ -44,17 +46,30 @@ impl Ranks {
     /// Sends the task spec to every rank, which builds its local backend, and waits
     /// until all are ready with the same task (their probe payoffs equal `local`'s).
     /// A rank silent for longer than `stall` while it computes is taken for lost.
-    pub fn open(spec: &TaskSpec, local: Box<dyn Evaluator>, stall: Duration) -> Result<Ranks, MpiError> {
+    pub fn open(
+        spec: &TaskSpec,
+        local: Box<dyn Evaluator>,
+        stall: Duration,
+    ) -> Result<Ranks, MpiError> {
         if OPEN.swap(true, Ordering::SeqCst) {
             return Err(MpiError::AlreadyOpen);
         }
         let world = SimpleCommunicator::world();
         let size = world.size();
-        broadcast(&world, Some(&Command::Open { spec: spec.to_json() }))?;
+        let mut heard = vec![Instant::now(); size as usize];
+        let open = Command::Open {
+            spec: spec.to_json(),
+        };
+        let started = Instant::now();
+        broadcast(&world, Some(&open), &mut || {
+            listen(&world, &mut heard, started, stall)
+        })
+        .inspect_err(|_| poison())?;
         let probe = probe_payoffs(local.task());
         let mut ready = vec![false; size as usize];
         ready[0] = true;
         let deadline = Instant::now() + STARTUP;
+        let mut idle = Idle::new();
         while ready.iter().any(|r| !r) {
             match try_receive::<ToRoot>(&world, None).inspect_err(|_| poison())? {
                 Some((ToRoot::Ready { probe: theirs, dim }, from)) => {
@@ -74,25 +89,31 @@ impl Ranks {
                 }
                 Some((ToRoot::Failed { message }, from)) => {
                     poison();
-                    return Err(MpiError::RankFailed { rank: from, message });
-                }
-                Some((_, from)) => {
-                    poison();
-                    return Err(MpiError::Wire {
+                    return Err(MpiError::RankFailed {
                         rank: from,
-                        detail: "a result before it was ready".into(),
+                        message,
                     });
                 }
-                None => idle(),
+                // A waiting rank's heartbeat, or a late result of an earlier run.
+                Some((ToRoot::Heartbeat | ToRoot::Done { .. }, from)) => {
+                    heard[from as usize] = Instant::now();
+                }
+                None => idle.wait(),
             }
             if Instant::now() > deadline {
                 poison();
                 let missing = missing(&ready);
-                return Err(MpiError::Silent { ranks: missing, waited: STARTUP });
+                return Err(MpiError::Silent {
+                    ranks: missing,
+                    waited: STARTUP,
+                });
             }
             if let Some(signal) = pegasus_core::stop_requested() {
                 poison();
-                return Err(MpiError::Interrupted { signal, waiting: missing(&ready) });
+                return Err(MpiError::Interrupted {
+                    signal,
+                    waiting: missing(&ready),
+                });
             }
         }
         Ok(Ranks {
@@ -103,7 +124,18 @@ impl Ranks {
             batches: 0,
             pacer: Pacer::default(),
             last_timing: None,
+            heard,
         })
+    }
+
+    /// Sends `command` to every rank, reading their messages while it waits.
+    fn broadcast(&mut self, command: &Command) -> Result<(), MpiError> {
+        let started = Instant::now();
+        let (world, heard, stall) = (&self.world, &mut self.heard, self.stall);
+        broadcast(world, Some(command), &mut || {
+            listen(world, heard, started, stall)
+        })?;
+        Ok(())
     }
 
     /// One batch over all ranks; see [`Ranks`].
@@ -121,37 +153,35 @@ impl Ranks {
         let batch = self.batches;
         let level = piece_level(&range, m, self.size as usize);
         let all = pieces(&range, level);
-        broadcast(
-            &self.world,
-            Some(&Command::Batch {
-                id: batch,
-                statistics: what == Quantity::ObservationStatistics,
-                scenarios: *scenarios,
-                level,
-                thetas: thetas.to_vec(),
-            }),
-        )?;
+        self.broadcast(&Command::Batch {
+            id: batch,
+            statistics: what == Quantity::ObservationStatistics,
+            scenarios: *scenarios,
+            level,
+            thetas: thetas.to_vec(),
+        })?;
         let ranks = self.size as usize;
         let mut queues = PieceQueues::new(all.clone(), ranks);
         let mut out = vec![0usize; ranks];
         let mut finished = vec![false; ranks];
         let mut heard = vec![Instant::now(); ranks];
         let mut computing = vec![Duration::ZERO; ranks];
-        let deal = |queues: &mut PieceQueues, rank: usize, out: &mut [usize], finished: &mut [bool]| {
-            if finished[rank] {
-                return;
-            }
-            match queues.next(rank) {
-                Some(index) => {
-                    out[rank] += 1;
-                    send(&self.world, rank as i32, &ToRank::Piece { batch, index });
+        let deal =
+            |queues: &mut PieceQueues, rank: usize, out: &mut [usize], finished: &mut [bool]| {
+                if finished[rank] {
+                    return;
                 }
-                None => {
-                    finished[rank] = true;
-                    send(&self.world, rank as i32, &ToRank::NoMore { batch });
+                match queues.next(rank) {
+                    Some(index) => {
+                        out[rank] += 1;
+                        send(&self.world, rank as i32, &ToRank::Piece { batch, index });
+                    }
+                    None => {
+                        finished[rank] = true;
+                        send(&self.world, rank as i32, &ToRank::NoMore { batch });
+                    }
                 }
-            }
-        };
+            };
         for rank in 1..ranks {
             for _ in 0..AHEAD {
                 deal(&mut queues, rank, &mut out, &mut finished);
@@ -160,13 +190,32 @@ impl Ranks {
         let mut left = (all.end - all.start) as usize;
         let mut steps = 0;
         let mut mine: Option<(u64, Range<u64>, Instant)> = None;
-        let work = Work { what, scenarios, thetas };
+        let work = Work {
+            what,
+            scenarios,
+            thetas,
+        };
+        let mut idle = Idle::new();
+        let mut looked = Instant::now();
         while left > 0 {
+            // Back from a long slice (or descheduled): the others' messages may still
+            // be on their way, so nobody is blamed for the time this rank was away.
+            if looked.elapsed() > self.stall / 4 {
+                heard.fill(Instant::now());
+            }
+            looked = Instant::now();
             while let Some((message, from)) = try_receive::<ToRoot>(&self.world, None)? {
+                idle.reset();
                 let rank = from as usize;
                 heard[rank] = Instant::now();
                 match message {
-                    ToRoot::Done { batch: b, index, nodes, steps: s, compute_nanos } if b == batch => {
+                    ToRoot::Done {
+                        batch: b,
+                        index,
+                        nodes,
+                        steps: s,
+                        compute_nanos,
+                    } if b == batch => {
                         take_piece(into, level, m, index, nodes, from)?;
                         out[rank] = out[rank].saturating_sub(1);
                         left -= 1;
@@ -175,9 +224,17 @@ impl Ranks {
                         deal(&mut queues, rank, &mut out, &mut finished);
                     }
                     ToRoot::Heartbeat | ToRoot::Done { .. } => {}
-                    ToRoot::Failed { message } => return Err(MpiError::RankFailed { rank: from, message }),
+                    ToRoot::Failed { message } => {
+                        return Err(MpiError::RankFailed {
+                            rank: from,
+                            message,
+                        });
+                    }
                     ToRoot::Ready { .. } => {
-                        return Err(MpiError::Wire { rank: from, detail: "ready twice".into() });
+                        return Err(MpiError::Wire {
+                            rank: from,
+                            detail: "ready twice".into(),
+                        });
                     }
                 }
             }
@@ -186,10 +243,16 @@ impl Ranks {
                 .map(|r| r as i32)
                 .collect();
             if !silent.is_empty() {
-                return Err(MpiError::Silent { ranks: silent, waited: self.stall });
+                return Err(MpiError::Silent {
+                    ranks: silent,
+                    waited: self.stall,
+                });
             }
             if let Some(signal) = pegasus_core::stop_requested() {
-                let waiting = (1..ranks).filter(|&r| out[r] > 0).map(|r| r as i32).collect();
+                let waiting = (1..ranks)
+                    .filter(|&r| out[r] > 0)
+                    .map(|r| r as i32)
+                    .collect();
                 return Err(MpiError::Interrupted { signal, waiting });
             }
             // Rank 0's own share, a slice at a time between the messages.
@@ -197,7 +260,11 @@ impl Ranks {
                 mine = queues.next(0).map(|index| {
                     let id = NodeId { level, index };
                     let span = id.range(m);
-                    (index, span.start.max(range.start)..span.end.min(range.end), Instant::now())
+                    (
+                        index,
+                        span.start.max(range.start)..span.end.min(range.end),
+                        Instant::now(),
+                    )
                 });
             }
             match &mut mine {
@@ -209,7 +276,7 @@ impl Ranks {
                         mine = None;
                     }
                 }
-                None => idle(),
+                None => idle.wait(),
             }
         }
         self.last_timing = Some(BatchTiming {
@@ -257,13 +324,79 @@ fn take_piece(
     Ok(())
 }
 
-fn missing(ready: &[bool]) -> Vec<i32> {
-    (0..ready.len()).filter(|&r| !ready[r]).map(|r| r as i32).collect()
+/// What rank 0 does while a broadcast is under way: reads the ranks' messages
+/// (heartbeats of ranks that wait for it, a failure), and gives up once the
+/// broadcast has taken longer than `stall`, naming the ranks not heard from.
+fn listen(
+    world: &SimpleCommunicator,
+    heard: &mut [Instant],
+    started: Instant,
+    stall: Duration,
+) -> Result<(), MpiError> {
+    while let Some((message, from)) = try_receive::<ToRoot>(world, None)? {
+        heard[from as usize] = Instant::now();
+        if let ToRoot::Failed { message } = message {
+            return Err(MpiError::RankFailed {
+                rank: from,
+                message,
+            });
+        }
+    }
+    if let Some(signal) = pegasus_core::stop_requested() {
+        return Err(MpiError::Interrupted {
+            signal,
+            waiting: Vec::new(),
+        });
+    }
+    if started.elapsed() > stall {
+        let ranks = (1..heard.len())
+            .filter(|&r| heard[r].elapsed() > stall)
+            .map(|r| r as i32)
+            .collect();
+        return Err(MpiError::Silent {
+            ranks,
+            waited: stall,
+        });
+    }
+    Ok(())
 }
 
-/// Lets the other processes on this host run while waiting for a message.
-pub(crate) fn idle() {
-    std::thread::yield_now();
+fn missing(ready: &[bool]) -> Vec<i32> {
+    (0..ready.len())
+        .filter(|&r| !ready[r])
+        .map(|r| r as i32)
+        .collect()
+}
+
+/// Waiting for a message: yields at first (an answer often comes within
+/// microseconds), then naps, leaving the cores to the processes that compute.
+#[derive(Debug)]
+pub(crate) struct Idle {
+    since: Option<Instant>,
+}
+
+impl Idle {
+    const SPIN: Duration = Duration::from_micros(200);
+    const NAP: Duration = Duration::from_micros(50);
+
+    pub fn new() -> Idle {
+        Idle { since: None }
+    }
+
+    /// One wait, after nothing arrived.
+    pub fn wait(&mut self) {
+        let since = *self.since.get_or_insert_with(Instant::now);
+        if since.elapsed() < Self::SPIN {
+            std::thread::yield_now();
+        } else {
+            std::thread::sleep(Self::NAP);
+        }
+    }
+
+    /// Something arrived: the next wait spins again.
+    pub fn reset(&mut self) {
+        self.since = None;
+    }
 }
 
 impl Evaluator for Ranks {
@@ -304,8 +437,8 @@ impl Evaluator for Ranks {
 
 impl Drop for Ranks {
     fn drop(&mut self) {
-        if !super::poisoned() {
-            let _ = broadcast(&self.world, Some(&Command::Close));
+        if !super::poisoned() && self.broadcast(&Command::Close).is_err() {
+            poison();
         }
         OPEN.store(false, Ordering::SeqCst);
     }

@@ -7,12 +7,15 @@
 
 use mpi::point_to_point::{Destination, MatchedReceiveVec, Source};
 use mpi::topology::{Communicator, SimpleCommunicator};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
+use mpi::datatype::Equivalence;
+use mpi::request::StaticScope;
 use mpi::traits::Root;
 use pegasus_core::{Cell, NodeId, ScenarioSet};
-use serde::{Deserialize, Serialize};
 use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 
 use super::MpiError;
 
@@ -63,6 +66,14 @@ pub(crate) enum ToRoot {
     Failed { message: String },
 }
 
+/// Held around every MPI call: a rank's heartbeat thread and its main thread take
+/// turns (MPI_THREAD_SERIALIZED).
+static MPI_CALLS: Mutex<()> = Mutex::new(());
+
+pub(crate) fn serialized() -> MutexGuard<'static, ()> {
+    MPI_CALLS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn config() -> bincode::config::Configuration {
     bincode::config::standard()
 }
@@ -85,47 +96,75 @@ pub(crate) fn decode<T: DeserializeOwned>(bytes: &[u8], from: i32) -> Result<T, 
     }
 }
 
-/// Rank 0 sends `command` to every rank; every other rank waits for it. The wait
-/// is a non-blocking broadcast tested in a loop that sleeps once it has spun for a
-/// while: a rank between batches leaves its core to the other processes of its host
-/// (a blocking MPI call would busy-poll it).
-pub(crate) fn broadcast(world: &SimpleCommunicator, command: Option<&Command>) -> Result<Command, MpiError> {
-    let root = world.process_at_rank(0);
-    let mut bytes = command.map(encode).unwrap_or_default();
-    let mut len = bytes.len() as u64;
-    mpi::request::scope(|scope| {
-        let mut request = root.immediate_broadcast_into(scope, &mut len);
-        let started = Instant::now();
-        loop {
-            match request.test() {
-                Ok(_) => break,
-                Err(pending) => request = pending,
-            }
-            if started.elapsed() < SPIN {
-                std::thread::yield_now();
-            } else {
-                std::thread::sleep(NAP);
-            }
-        }
-    });
-    bytes.resize(usize::try_from(len).unwrap_or(0), 0);
-    mpi::request::scope(|scope| {
-        root.immediate_broadcast_into(scope, &mut bytes[..]).wait();
-    });
+/// Rank 0 sends `command` to every rank; every other rank (`command` = `None`)
+/// waits for it. The wait is a non-blocking broadcast tested in a loop: it spins for
+/// a while, then naps between tests, so that a rank between batches leaves its core
+/// to the processes of its host (a blocking MPI call would busy-poll it). After each
+/// test that finds it pending, `between` runs (rank 0 reads the other ranks'
+/// messages, a rank sends a heartbeat); its error ends the wait, and the job.
+pub(crate) fn broadcast(
+    world: &SimpleCommunicator,
+    command: Option<&Command>,
+    between: &mut dyn FnMut() -> Result<(), MpiError>,
+) -> Result<Command, MpiError> {
+    let bytes = command.map(encode).unwrap_or_default();
+    let len = broadcast_buffer(world, vec![bytes.len() as u64], between)?;
+    let len = usize::try_from(len[0]).unwrap_or(0);
+    let mut bytes = bytes;
+    bytes.resize(len, 0);
+    let bytes = broadcast_buffer(world, bytes, between)?;
     match command {
         Some(command) => Ok(command.clone()),
         None => decode(&bytes, 0),
     }
 }
 
-/// How long a waiting rank spins before it naps between tests.
-const SPIN: Duration = Duration::from_millis(1);
-/// One nap.
-const NAP: Duration = Duration::from_micros(100);
+/// One non-blocking broadcast of `data` from rank 0, tested until it completes. Its
+/// buffer is on the heap and the request in the static scope, so that when
+/// `between` gives up (a rank that never takes part), both can be left to MPI: the
+/// job is about to be aborted, and MPI may still write into the buffer.
+fn broadcast_buffer<T: Equivalence + 'static>(
+    world: &SimpleCommunicator,
+    data: Vec<T>,
+    between: &mut dyn FnMut() -> Result<(), MpiError>,
+) -> Result<Vec<T>, MpiError> {
+    let buffer: &'static mut [T] = Box::leak(data.into_boxed_slice());
+    let place: *mut [T] = buffer;
+    let mut request = {
+        let _serial = serialized();
+        world
+            .process_at_rank(0)
+            .immediate_broadcast_into(StaticScope, buffer)
+    };
+    let started = Instant::now();
+    loop {
+        let tested = {
+            let _serial = serialized();
+            request.test()
+        };
+        match tested {
+            Ok(_) => break,
+            Err(pending) => request = pending,
+        }
+        if let Err(e) = between() {
+            std::mem::forget(request);
+            return Err(e);
+        }
+        if started.elapsed() < SPIN {
+            std::thread::yield_now();
+        } else {
+            std::thread::sleep(NAP);
+        }
+    }
+    // SAFETY: `place` is the leaked box, and the completed request no longer uses it.
+    Ok(unsafe { Box::from_raw(place) }.into_vec())
+}
 
 /// Sends `message` to `rank`.
 pub(crate) fn send<T: Serialize>(world: &SimpleCommunicator, rank: i32, message: &T) {
-    world.process_at_rank(rank).send(&encode(message)[..]);
+    let bytes = encode(message);
+    let _serial = serialized();
+    world.process_at_rank(rank).send(&bytes[..]);
 }
 
 /// The next message from `source` (any rank when `None`) if one has arrived, with
@@ -134,6 +173,7 @@ pub(crate) fn try_receive<T: DeserializeOwned>(
     world: &SimpleCommunicator,
     source: Option<i32>,
 ) -> Result<Option<(T, i32)>, MpiError> {
+    let _serial = serialized();
     let probed = match source {
         Some(rank) => world.process_at_rank(rank).immediate_matched_probe(),
         None => world.any_process().immediate_matched_probe(),
@@ -145,3 +185,8 @@ pub(crate) fn try_receive<T: DeserializeOwned>(
     let from = status.source_rank();
     Ok(Some((decode(&bytes, from)?, from)))
 }
+
+/// How long a waiting rank spins before it naps between tests.
+const SPIN: Duration = Duration::from_millis(1);
+/// One nap.
+const NAP: Duration = Duration::from_micros(100);
