@@ -387,6 +387,15 @@ pub struct BenchArgs {
     /// Round trips timed for the empty-batch figure.
     #[arg(long, value_name = "N", default_value_t = 2000, value_parser = positive_count)]
     pub round_trips: usize,
+    /// mpi: also measure the MPI ranks (run under mpirun), each on `--local`.
+    #[arg(long, default_value = "inproc", value_parser = backend_kind())]
+    pub backend: BackendKind,
+    /// mpi: what each rank evaluates with.
+    #[arg(long, default_value = "inproc", value_parser = local_kind())]
+    pub local: BackendKind,
+    /// mpi: threads or farm workers per rank.
+    #[arg(long, value_name = "W", default_value_t = 1, value_parser = positive_count)]
+    pub workers: usize,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

@@ -119,6 +119,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         repeats: args.repeats,
         round_trips: args.round_trips,
         farm: pegasus_session::FarmSettings::new(std::env::current_exe()?),
+        mpi: crate::config::bench_mpi(args)?,
     })?;
     show(&report, args.json)
 }

@@ -6,7 +6,9 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use pegasus_core::{Environment, PolicyKind, TaskSpec};
-use pegasus_session::{BackendSpec, FarmSettings, Hyperparameters, ObjectiveChoice, PolicyChoice};
+use pegasus_session::{
+    BackendKind, BackendSpec, FarmSettings, Hyperparameters, ObjectiveChoice, PolicyChoice,
+};
 
 use crate::args::{EnvArgs, FarmArgs, ObjectiveArgs, SearchArgs};
 
@@ -94,4 +96,19 @@ pub fn hyperparameters(search: &SearchArgs) -> Hyperparameters {
         reinforce_batch: search.reinforce_batch,
         reinforce_std: search.reinforce_std,
     }
+}
+
+/// The MPI backend `bench --backend mpi` measures besides the others.
+pub fn bench_mpi(args: &crate::args::BenchArgs) -> Result<Option<BackendSpec>> {
+    if args.backend != BackendKind::Mpi {
+        return Ok(None);
+    }
+    let program = std::env::current_exe().context("cannot find the pegasus executable")?;
+    Ok(Some(BackendSpec {
+        kind: BackendKind::Mpi,
+        local: args.local,
+        workers: args.workers,
+        noise_memory: 512 << 20,
+        farm: FarmSettings::new(program),
+    }))
 }

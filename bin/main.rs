@@ -50,6 +50,7 @@ fn mpi_backend(command: &Command) -> Option<pegasus_session::BackendSpec> {
         Command::Train(a) => &a.objective,
         Command::Compare(a) => &a.objective,
         Command::Landscape(a) => &a.objective,
+        Command::Bench(a) => return config::bench_mpi(a).ok().flatten(),
         _ => return None,
     };
     let mpi = objective.backend == pegasus_session::BackendKind::Mpi;

@@ -145,6 +145,9 @@ pub struct BatchTiming {
     pub wall: std::time::Duration,
     /// The longest a single worker computed.
     pub compute: std::time::Duration,
+    /// Bytes the coordinator sent and received for the batch (requests and partial
+    /// results; a broadcast counts once per receiving rank).
+    pub bytes: u64,
 }
 
 /// A backend's name and how many threads or processes it uses.

@@ -83,6 +83,8 @@ struct FarmStats {
     recoveries: u64,
     /// Where the last batch's time went.
     last_timing: BatchTiming,
+    /// Bytes published and received in the current batch.
+    bytes: u64,
 }
 
 #[derive(Debug)]
@@ -311,6 +313,7 @@ impl Farm {
             if header.run_id != self.run_id {
                 continue;
             }
+            self.stats.bytes += (size_of::<ResultHeader>() + size_of_val(sample.payload())) as u64;
             let Some(worker) = self.workers.iter_mut().find(|w| w.slot == header.slot) else {
                 continue; // a worker already declared dead
             };
@@ -421,6 +424,7 @@ impl Farm {
             .loan_slice_uninit(thetas.len())
             .map_err(|e| FarmError::ipc("loan a request sample", e))?;
         *sample.user_header_mut() = header;
+        self.stats.bytes += (size_of::<RequestHeader>() + size_of_val(thetas)) as u64;
         let sample = sample.write_from_slice(thetas);
         sample
             .send()
@@ -521,6 +525,7 @@ impl Farm {
         self.stats.batches += 1;
         let batch_id = self.stats.batches;
         let started = Instant::now();
+        self.stats.bytes = 0;
         let mut slots: Vec<u32> = self.ready_slots();
         let level = piece_level(&range, m, slots.len());
         let all = pieces(&range, level);
@@ -651,6 +656,7 @@ impl Farm {
         self.stats.last_timing = BatchTiming {
             wall: started.elapsed(),
             compute: computing.values().copied().max().unwrap_or_default(),
+            bytes: self.stats.bytes,
         };
         Ok(steps)
     }

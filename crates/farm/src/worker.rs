@@ -55,6 +55,9 @@ pub struct WorkerOptions {
 
 /// Test hook: a worker announcing another protocol version, to check the refusal.
 const ANNOUNCE_VERSION_VAR: &str = "PEGASUS_FARM_ANNOUNCE_VERSION";
+/// Benchmark hook: the worker of this slot runs at half speed (it rests as long as
+/// it computed after every piece), for the load-imbalance bench.
+const HALF_SPEED_SLOT_VAR: &str = "PEGASUS_FARM_HALF_SPEED_SLOT";
 
 impl WorkerOptions {
     /// The options of worker `slot` of the run at (`prefix`, `root`, `run_id`), whose
@@ -177,6 +180,8 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
 
     let mut cache = NoiseCache::new(usize::try_from(settings.noise_budget).unwrap_or(usize::MAX));
     let mut batch: Option<Batch> = None;
+    let half_speed =
+        std::env::var(HALF_SPEED_SLOT_VAR).is_ok_and(|s| s == options.slot.to_string());
     loop {
         // Every request that has arrived first: a new batch, pieces taken over from
         // others, or pieces taken away to be computed elsewhere.
@@ -255,7 +260,11 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
             continue;
         };
         let piece = current.next_piece();
+        let started = Instant::now();
         outbox.send(current, piece, &task, &mut cache)?;
+        if half_speed {
+            std::thread::sleep(started.elapsed());
+        }
     }
 }
 

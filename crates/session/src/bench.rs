@@ -29,6 +29,8 @@ pub struct BenchConfig {
     pub round_trips: usize,
     /// How the farms run.
     pub farm: FarmSettings,
+    /// The MPI backend to measure too (under mpirun), with its local backend.
+    pub mpi: Option<BackendSpec>,
 }
 
 /// One backend's figures.
@@ -46,23 +48,27 @@ pub struct BackendFigures {
     pub ratio_to_threads: f64,
     /// Median batch time.
     pub seconds_per_batch: f64,
-    /// Median wall time minus the longest compute (farm).
+    /// Median wall time minus the longest compute (farm, mpi).
     pub overhead_seconds: Option<f64>,
+    /// Bytes the coordinator sent and received per batch (farm, mpi).
+    pub bytes_per_batch: Option<u64>,
     /// Every value equal to the serial backend's, bit for bit.
     pub identical_to_serial: bool,
 }
 
-/// The median empty-batch round trip of a farm.
+/// The median empty-batch round trip of a farm or of the MPI ranks.
 #[derive(Clone, Debug, Serialize)]
 pub struct RoundTrip {
-    /// Worker processes.
+    /// `farm` or `mpi`.
+    pub backend: &'static str,
+    /// Worker processes, or ranks.
     pub workers: usize,
     /// The spin before blocking, in µs.
     pub spin_us: u64,
     /// Median µs, spinning first.
     pub median_us: f64,
-    /// Median µs, blocking at once.
-    pub no_spin_median_us: f64,
+    /// Median µs, blocking at once (farm).
+    pub no_spin_median_us: Option<f64>,
 }
 
 /// All the figures of a run, as `bench --json` prints them.
@@ -82,7 +88,7 @@ pub struct BenchReport {
     pub steps_per_batch: u64,
     /// One row per backend.
     pub results: Vec<BackendFigures>,
-    /// The farm's round trips.
+    /// The farm's (and the MPI ranks') round trips.
     pub empty_batch_round_trip: Vec<RoundTrip>,
 }
 
@@ -138,6 +144,7 @@ struct Contender {
     evaluator: Box<dyn Evaluator>,
     times: Vec<f64>,
     overheads: Vec<f64>,
+    bytes: Option<u64>,
 }
 
 fn median(values: &mut [f64]) -> f64 {
@@ -194,6 +201,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
             .iter()
             .map(|&w| backend(BackendKind::Farm, w, &config.farm)),
     );
+    specs.extend(config.mpi.clone());
     let mut contenders = specs
         .iter()
         .map(|b| {
@@ -201,6 +209,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
                 evaluator: build_evaluator(spec, b)?,
                 times: Vec::new(),
                 overheads: Vec::new(),
+                bytes: None,
             })
         })
         .collect::<Result<Vec<_>, SessionError>>()?;
@@ -224,6 +233,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
             if let Some(timing) = contender.evaluator.last_timing() {
                 let overhead = timing.wall.saturating_sub(timing.compute);
                 contender.overheads.push(overhead.as_secs_f64());
+                contender.bytes = Some(timing.bytes);
             }
         }
     }
@@ -246,6 +256,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
                 ratio_to_threads: 0.0,
                 seconds_per_batch: seconds,
                 overhead_seconds: (!c.overheads.is_empty()).then(|| median(&mut c.overheads)),
+                bytes_per_batch: c.bytes,
                 identical_to_serial: true,
             }
         })
@@ -265,17 +276,33 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
     let spin_us = u64::try_from(config.farm.spin.as_micros()).unwrap_or(u64::MAX);
     let mut trips = Vec::new();
     for workers in [1, 2] {
-        let median_us = round_trip(&one_step, workers, &config.farm, config.round_trips)?;
+        let farm = |settings: &FarmSettings| BackendSpec {
+            noise_memory: 0,
+            ..backend(BackendKind::Farm, workers, settings)
+        };
+        let median_us = round_trip(&one_step, workers, &farm(&config.farm), config.round_trips)?;
         let blocking = FarmSettings {
             spin: Duration::ZERO,
             ..config.farm.clone()
         };
-        let no_spin_median_us = round_trip(&one_step, workers, &blocking, config.round_trips)?;
+        let no_spin = round_trip(&one_step, workers, &farm(&blocking), config.round_trips)?;
         trips.push(RoundTrip {
+            backend: "farm",
             workers,
             spin_us,
             median_us,
-            no_spin_median_us,
+            no_spin_median_us: Some(no_spin),
+        });
+    }
+    if let Some(mpi) = &config.mpi {
+        let ranks = mpi_ranks();
+        let median_us = round_trip(&one_step, ranks, mpi, config.round_trips)?;
+        trips.push(RoundTrip {
+            backend: "mpi",
+            workers: ranks,
+            spin_us,
+            median_us,
+            no_spin_median_us: None,
         });
     }
     Ok(BenchReport {
@@ -304,15 +331,16 @@ impl std::fmt::Display for BenchReport {
         )?;
         write!(
             f,
-            "backend  workers   M steps/s   × serial   × threads   s/batch   overhead/batch   same bits"
+            "backend  workers   M steps/s   × serial   × threads   s/batch   overhead/batch   bytes/batch   same bits"
         )?;
         for r in &self.results {
             let overhead = r
                 .overhead_seconds
                 .map_or("-".to_string(), |o| format!("{:.2} ms", o * 1e3));
+            let bytes = r.bytes_per_batch.map_or("-".to_string(), |b| b.to_string());
             write!(
                 f,
-                "\n{:<8} {:>7}   {:>9.2}   {:>8.2}   {:>9.2}   {:>7.3}   {:>14}   yes",
+                "\n{:<8} {:>7}   {:>9.2}   {:>8.2}   {:>9.2}   {:>7.3}   {:>14}   {:>11}   yes",
                 r.backend,
                 r.workers,
                 r.steps_per_second / 1e6,
@@ -320,17 +348,37 @@ impl std::fmt::Display for BenchReport {
                 r.ratio_to_threads,
                 r.seconds_per_batch,
                 overhead,
+                bytes,
             )?;
         }
         for t in &self.empty_batch_round_trip {
             write!(
                 f,
-                "\nempty-batch round trip, farm W={}: {:.1} µs median spinning {} µs, {:.1} µs blocking at once",
-                t.workers, t.median_us, t.spin_us, t.no_spin_median_us
+                "\nempty-batch round trip, {} {}={}: {:.1} µs median",
+                t.backend,
+                if t.backend == "mpi" { "np" } else { "W" },
+                t.workers,
+                t.median_us
             )?;
+            if let Some(blocking) = t.no_spin_median_us {
+                write!(
+                    f,
+                    " spinning {} µs, {blocking:.1} µs blocking at once",
+                    t.spin_us
+                )?;
+            }
         }
         Ok(())
     }
+}
+
+/// Ranks in the MPI job this process belongs to (1 outside mpirun).
+fn mpi_ranks() -> usize {
+    std::env::var("OMPI_COMM_WORLD_SIZE")
+        .or_else(|_| std::env::var("PMI_SIZE"))
+        .ok()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(1)
 }
 
 /// Median µs of `n` round trips of a batch that computes nothing worth timing: one
@@ -338,20 +386,14 @@ impl std::fmt::Display for BenchReport {
 fn round_trip(
     spec: &TaskSpec,
     workers: usize,
-    farm: &FarmSettings,
+    backend: &BackendSpec,
     n: usize,
 ) -> Result<f64, SessionError> {
     let spec = TaskSpec {
         scenarios: ScenarioSet::training(1, workers),
         ..spec.clone()
     };
-    let mut evaluator = build_evaluator(
-        &spec,
-        &BackendSpec {
-            noise_memory: 0,
-            ..backend(BackendKind::Farm, workers, farm)
-        },
-    )?;
+    let mut evaluator = build_evaluator(&spec, backend)?;
     let theta = vec![0.0; evaluator.task().dim()];
     let mut times = Vec::with_capacity(n);
     for _ in 0..n {

@@ -149,6 +149,7 @@ impl Ranks {
     ) -> Result<u64, MpiError> {
         let m = scenarios.count as u64;
         let started = Instant::now();
+        let bytes_before = super::wire::bytes_moved();
         self.batches += 1;
         let batch = self.batches;
         let level = piece_level(&range, m, self.size as usize);
@@ -282,6 +283,7 @@ impl Ranks {
         self.last_timing = Some(BatchTiming {
             wall: started.elapsed(),
             compute: computing.iter().copied().max().unwrap_or_default(),
+            bytes: super::wire::bytes_moved() - bytes_before,
         });
         Ok(steps)
     }

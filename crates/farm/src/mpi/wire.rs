@@ -7,6 +7,7 @@
 
 use mpi::point_to_point::{Destination, MatchedReceiveVec, Source};
 use mpi::topology::{Communicator, SimpleCommunicator};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -66,6 +67,14 @@ pub(crate) enum ToRoot {
     Failed { message: String },
 }
 
+/// Bytes this process sent and received, for [`pegasus_core::BatchTiming::bytes`].
+static BYTES: AtomicU64 = AtomicU64::new(0);
+
+/// Bytes this process has sent and received so far.
+pub(crate) fn bytes_moved() -> u64 {
+    BYTES.load(Ordering::Relaxed)
+}
+
 /// Held around every MPI call: a rank's heartbeat thread and its main thread take
 /// turns (MPI_THREAD_SERIALIZED).
 static MPI_CALLS: Mutex<()> = Mutex::new(());
@@ -108,6 +117,10 @@ pub(crate) fn broadcast(
     between: &mut dyn FnMut() -> Result<(), MpiError>,
 ) -> Result<Command, MpiError> {
     let bytes = command.map(encode).unwrap_or_default();
+    if command.is_some() {
+        let receivers = world.size().max(1) as u64 - 1;
+        BYTES.fetch_add((bytes.len() as u64 + 8) * receivers, Ordering::Relaxed);
+    }
     let len = broadcast_buffer(world, vec![bytes.len() as u64], between)?;
     let len = usize::try_from(len[0]).unwrap_or(0);
     let mut bytes = bytes;
@@ -163,6 +176,7 @@ fn broadcast_buffer<T: Equivalence + 'static>(
 /// Sends `message` to `rank`.
 pub(crate) fn send<T: Serialize>(world: &SimpleCommunicator, rank: i32, message: &T) {
     let bytes = encode(message);
+    BYTES.fetch_add(bytes.len() as u64, Ordering::Relaxed);
     let _serial = serialized();
     world.process_at_rank(rank).send(&bytes[..]);
 }
@@ -182,6 +196,7 @@ pub(crate) fn try_receive<T: DeserializeOwned>(
         return Ok(None);
     };
     let (bytes, status) = probed.matched_receive_vec::<u8>();
+    BYTES.fetch_add(bytes.len() as u64, Ordering::Relaxed);
     let from = status.source_rank();
     Ok(Some((decode(&bytes, from)?, from)))
 }
