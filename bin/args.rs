@@ -107,9 +107,9 @@ pub struct ObjectiveArgs {
     /// through iceoryx2 shared memory, or on MPI ranks (under mpirun).
     #[arg(long, default_value = "inproc", value_parser = backend_kind())]
     pub backend: BackendKind,
-    /// mpi: what each rank evaluates its pieces with.
-    #[arg(long, default_value = "inproc", value_parser = local_kind())]
-    pub local: BackendKind,
+    /// mpi: what each rank evaluates its pieces with [default: inproc].
+    #[arg(long, value_parser = local_kind())]
+    pub local: Option<BackendKind>,
     /// Threads (inproc) or worker processes (farm); with mpi, per rank.
     #[arg(long, value_name = "W", default_value_t = 1, value_parser = positive_count, allow_negative_numbers = true)]
     pub workers: usize,
@@ -123,7 +123,8 @@ pub struct ObjectiveArgs {
 /// How the farm treats its workers.
 #[derive(Clone, Debug, Args)]
 pub struct FarmArgs {
-    /// farm: seconds a busy worker may stay silent before it is replaced.
+    /// farm: seconds a busy worker may stay silent before it is replaced; mpi: before
+    /// a silent rank is taken for lost and the job ended.
     #[arg(long, value_name = "SECONDS", default_value_t = FarmSettings::STALL_SECONDS)]
     pub stall_timeout: f64,
     /// farm: microseconds to busy-poll for an answer before blocking.

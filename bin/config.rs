@@ -70,7 +70,11 @@ pub fn backend(args: &ObjectiveArgs) -> Result<BackendSpec> {
         .context("--noise-memory is too large")?;
     Ok(BackendSpec {
         kind: args.backend,
-        local: args.local,
+        local: match (args.backend, args.local) {
+            (BackendKind::Mpi, local) => local.unwrap_or(BackendKind::Inproc),
+            (_, None) => BackendKind::Inproc,
+            (_, Some(_)) => anyhow::bail!("--local applies to --backend mpi only"),
+        },
         workers: args.workers,
         noise_memory,
         farm: farm_settings(&args.farm)?,

@@ -23,10 +23,16 @@ fn main() -> ExitCode {
             return ExitCode::SUCCESS;
         }
         Err(err) => {
-            eprintln!("{}", clap_line(&err));
+            // Under mpirun every rank parses the same line: rank 0 speaks for all.
+            if pegasus_session::launched_rank().is_none_or(|(rank, _)| rank == 0) {
+                eprintln!("{}", clap_line(&err));
+            }
             return ExitCode::from(2);
         }
     };
+    if let Some(code) = stray_rank(&cli.command) {
+        return ExitCode::from(code);
+    }
     if stops_cleanly(&cli.command) {
         pegasus_session::stop_on_signals();
     }
@@ -41,6 +47,29 @@ fn main() -> ExitCode {
         Some(backend) => pegasus_session::run_as_rank(&backend, run),
         None => run(),
     })
+}
+
+/// Refuses a command started by mpirun with another backend than mpi: each rank
+/// would run it alone, into the same files.
+fn stray_rank(command: &Command) -> Option<u8> {
+    let (rank, size) = pegasus_session::launched_rank()?;
+    let backend = match command {
+        Command::Eval(a) => a.objective.backend,
+        Command::Train(a) => a.objective.backend,
+        Command::Compare(a) => a.objective.backend,
+        Command::Landscape(a) => a.objective.backend,
+        Command::Bench(a) => a.backend,
+        _ => return None,
+    };
+    if backend == pegasus_session::BackendKind::Mpi {
+        return None;
+    }
+    if rank == 0 {
+        eprintln!(
+            "error: mpirun started {size} processes, but the backend is not mpi: add --backend mpi, or run pegasus without mpirun"
+        );
+    }
+    Some(2)
 }
 
 /// The backend of a command that runs under mpirun.

@@ -255,4 +255,32 @@ fn the_mpi_backend_of_a_build_without_mpi_says_how_to_get_it() {
         run(&eval_args(&policy, &["--backend", "mpi", "--local", "mpi"])),
         "--local",
     );
+    assert_user_error(
+        run(&eval_args(&policy, &["--local", "farm"])),
+        "--local applies to --backend mpi only",
+    );
+}
+
+/// Started by mpirun without `--backend mpi`, every rank would run the command alone
+/// into the same files: refused, rank 0 saying why and the others saying nothing.
+#[test]
+fn a_command_under_mpirun_without_the_mpi_backend_is_refused() {
+    let dir = Scratch::new("stray-rank");
+    let policy = dir.write("p.json", CARTPOLE_POLICY);
+    let as_rank = |rank: &str| {
+        crate::common::pegasus()
+            .args(eval_args(&policy, &[]))
+            .env("OMPI_COMM_WORLD_SIZE", "3")
+            .env("OMPI_COMM_WORLD_RANK", rank)
+            .output()
+            .expect("run pegasus")
+    };
+    assert_user_error(as_rank("0"), "add --backend mpi");
+    let other = as_rank("2");
+    assert_eq!(other.status.code(), Some(2));
+    assert!(
+        other.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&other.stderr)
+    );
 }

@@ -39,7 +39,8 @@ fn history_lines(out: &Path) -> usize {
     std::fs::read_to_string(out.join("history.jsonl")).map_or(0, |t| t.lines().count())
 }
 
-/// Names in /dev/shm a run of these pids may have made: our farms' and OpenMPI's.
+/// Names in /dev/shm that the farms of these ranks made (OpenMPI's own segments are
+/// OpenMPI's to remove).
 fn shared_memory_of(pids: &[u32]) -> Vec<String> {
     std::fs::read_dir("/dev/shm")
         .into_iter()
@@ -53,15 +54,15 @@ fn shared_memory_of(pids: &[u32]) -> Vec<String> {
         .collect()
 }
 
-/// Trains under `mpirun -np 2` until a few batches are checkpointed, does `harm` to
-/// rank 1, and checks how the job ends; then resumes under `mpirun -np 3`.
-fn lose_rank_one(name: &str, extra: &[&str], harm: i32, needle: &str) {
+/// Trains under `mpirun -np np` until a few batches are checkpointed, does `harm`
+/// to rank 1, and checks how the job ends; then resumes under `mpirun -np 3`.
+fn lose_rank_one(name: &str, np: usize, extra: &[&str], harm: i32, needle: &str) {
     let dir = Scratch::new(name);
     let reference = dir.join("reference");
     let out = dir.join("run");
     let expected = crate::common::run_json(&[&TRAIN[..], &["--out", &reference]].concat());
 
-    let mut command = mpirun(2, false);
+    let mut command = mpirun(np, false);
     command
         .arg(env!("CARGO_BIN_EXE_pegasus"))
         .args(TRAIN)
@@ -120,6 +121,7 @@ fn a_killed_rank_ends_the_job_and_resume_gives_the_same_policy() {
     // The rank's local farm is left without its coordinator: its workers clean up.
     lose_rank_one(
         "killed-rank",
+        2,
         &["--local", "farm", "--workers", "1"],
         libc::SIGKILL,
         // mpirun names it; rank 0 adds it to its own line when a batch waited for it.
@@ -131,6 +133,7 @@ fn a_killed_rank_ends_the_job_and_resume_gives_the_same_policy() {
 fn a_hung_rank_is_found_within_the_stall_timeout() {
     lose_rank_one(
         "hung-rank",
+        2,
         &["--stall-timeout", "1"],
         libc::SIGSTOP,
         "rank 1 was silent for 1s",

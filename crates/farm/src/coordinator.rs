@@ -806,6 +806,9 @@ impl Drop for Farm {
             let _ = worker.child.kill();
             let _ = worker.child.wait();
         }
+        // At once, not when the fields drop: a process told to stop (mpirun ending a
+        // job) may be killed a moment later, and its workers are gone already.
+        self.space.remove();
     }
 }
 

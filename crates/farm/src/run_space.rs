@@ -95,6 +95,16 @@ impl RunSpace {
     }
 }
 
+impl RunSpace {
+    /// Removes the namespace now (the coordinator's, once its workers are gone).
+    pub fn remove(&mut self) {
+        if self.owner {
+            remove_namespace(&self.prefix, &self.root);
+            self.owner = false;
+        }
+    }
+}
+
 impl Drop for RunSpace {
     fn drop(&mut self) {
         if self.owner {

@@ -116,6 +116,15 @@ pub enum SessionError {
     /// SIGINT or SIGTERM stopped the run (after its last checkpoint).
     #[error("stopped by {} (the run directory holds the last checkpoint)", signal_name(*.0))]
     Interrupted(i32),
+    /// SIGINT or SIGTERM stopped the run in the middle of a batch that other MPI
+    /// ranks were computing (after its last checkpoint).
+    #[error("stopped by {} (the run directory holds the last checkpoint) {waiting}", signal_name(*signal))]
+    InterruptedWaiting {
+        /// The signal.
+        signal: i32,
+        /// Which ranks the batch was waiting for.
+        waiting: String,
+    },
     /// A checkpoint could not be used.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),

@@ -81,7 +81,11 @@ pub fn exit_for(err: &(dyn Error + 'static)) -> u8 {
         let mut cause = Some(err);
         let mut line = format!("stopped by {}", crate::error::signal_name(signal));
         while let Some(e) = cause {
-            if let Some(stopped @ crate::SessionError::Interrupted(_)) = e.downcast_ref() {
+            if let Some(
+                stopped @ (crate::SessionError::Interrupted(_)
+                | crate::SessionError::InterruptedWaiting { .. }),
+            ) = e.downcast_ref()
+            {
                 line = stopped.to_string();
             }
             #[cfg(feature = "mpi")]
@@ -99,7 +103,9 @@ pub fn exit_for(err: &(dyn Error + 'static)) -> u8 {
 
 /// The ranks an MPI batch was waiting for when a signal stopped it.
 #[cfg(feature = "mpi")]
-fn lost_ranks<'a>(e: &'a (dyn Error + 'static)) -> Option<&'a pegasus_farm::mpi::MpiError> {
+pub(crate) fn lost_ranks<'a>(
+    e: &'a (dyn Error + 'static),
+) -> Option<&'a pegasus_farm::mpi::MpiError> {
     use pegasus_core::EvalError;
     let eval = match e.downcast_ref::<crate::SessionError>() {
         Some(crate::SessionError::Eval(eval)) => eval,
@@ -112,4 +118,9 @@ fn lost_ranks<'a>(e: &'a (dyn Error + 'static)) -> Option<&'a pegasus_farm::mpi:
         lost @ pegasus_farm::mpi::MpiError::Interrupted { .. } => Some(lost),
         _ => None,
     }
+}
+
+#[cfg(not(feature = "mpi"))]
+pub(crate) fn lost_ranks(_: &(dyn Error + 'static)) -> Option<String> {
+    None
 }

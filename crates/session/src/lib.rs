@@ -84,5 +84,5 @@ pub use run::{Report, RunDir, Trained, optimize, report, write_atomically};
 pub use signals::stop_on_signals;
 pub use sim::step_lines;
 pub use spec::{ObjectiveChoice, PolicyChoice, build_spec};
-pub use spmd::run_as_rank;
+pub use spmd::{launched_rank, run_as_rank};
 pub use train::{RUN_FILES, TrainConfig, TrainSummary, run_identity, train};

@@ -235,7 +235,10 @@ pub fn optimize(
         let evaluator = std::cell::RefCell::new(&mut *evaluator);
         let faults = std::cell::RefCell::new((&mut faulted, &mut first_fault));
         let mut evaluate = |thetas: &[f64]| -> Result<Vec<f64>, SessionError> {
-            let evaluation = evaluator.borrow_mut().evaluate(training, thetas)?;
+            let evaluation = evaluator
+                .borrow_mut()
+                .evaluate(training, thetas)
+                .map_err(|e| crate::signals::stopped_in_batch(e.into()))?;
             let mut faults = faults.borrow_mut();
             *faults.0 += evaluation.faults().len();
             if faults.1.is_none() {

@@ -32,3 +32,18 @@ pub(crate) fn check() -> Result<(), crate::SessionError> {
         None => Ok(()),
     }
 }
+
+/// A batch that failed because a stop was requested, as the stop it was: the run
+/// keeps its last checkpoint either way. An MPI batch says which ranks it waited for.
+pub(crate) fn stopped_in_batch(error: crate::SessionError) -> crate::SessionError {
+    let Some(signal) = pegasus_core::stop_requested() else {
+        return error;
+    };
+    match crate::exit::lost_ranks(&error) {
+        Some(waiting) => crate::SessionError::InterruptedWaiting {
+            signal,
+            waiting: waiting.to_string(),
+        },
+        None => crate::SessionError::Interrupted(signal),
+    }
+}

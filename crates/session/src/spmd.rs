@@ -33,6 +33,8 @@ pub fn run_as_rank(backend: &BackendSpec, command: impl FnOnce() -> u8) -> u8 {
             };
             match serve_rank(&mut build) {
                 Ok(()) => 0,
+                // mpirun ends the job; rank 0 says why.
+                Err(pegasus_farm::mpi::MpiError::Interrupted { signal, .. }) => 128 + signal,
                 Err(e) => {
                     eprintln!("error: rank {rank}: {}", crate::exit::one_line(&e));
                     1
@@ -48,4 +50,17 @@ pub fn run_as_rank(backend: &BackendSpec, command: impl FnOnce() -> u8) -> u8 {
 #[cfg(not(feature = "mpi"))]
 pub fn run_as_rank(_backend: &BackendSpec, command: impl FnOnce() -> u8) -> u8 {
     command()
+}
+
+/// This process's rank and the job's size when a launcher (mpirun, srun) started
+/// several processes, read from the environment before MPI starts.
+pub fn launched_rank() -> Option<(usize, usize)> {
+    let var = |names: &[&str]| {
+        names
+            .iter()
+            .find_map(|name| std::env::var(name).ok()?.parse::<usize>().ok())
+    };
+    let size = var(&["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"])?;
+    let rank = var(&["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]).unwrap_or(0);
+    (size > 1).then_some((rank, size))
 }

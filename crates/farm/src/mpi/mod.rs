@@ -71,7 +71,7 @@ pub enum MpiError {
     },
     /// Stopped by a signal (`mpirun` sends SIGTERM to every rank when one dies).
     #[error(
-        "while waiting for rank {}: mpirun stops every rank when one dies",
+        "while waiting for rank {} (mpirun stops every rank when one of them dies, or when it is itself interrupted)",
         list(waiting)
     )]
     Interrupted {

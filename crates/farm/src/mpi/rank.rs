@@ -69,9 +69,17 @@ pub fn serve_rank(build: &mut BuildLocal<'_>) -> Result<(), MpiError> {
     // Rank 0 deals a batch's pieces as soon as it has broadcast it, so they can
     // arrive while this rank still finishes the batch before: kept for their batch.
     let mut early = VecDeque::new();
-    let mut nothing = || Ok(());
+    // Told to stop (mpirun ending the job): return, so that the local backend's farm
+    // is stopped and its files removed before mpirun's SIGKILL a second later.
+    let mut stopped = || match pegasus_core::stop_requested() {
+        Some(signal) => Err(MpiError::Interrupted {
+            signal,
+            waiting: Vec::new(),
+        }),
+        None => Ok(()),
+    };
     loop {
-        let failure = match broadcast(&world, None, &mut nothing)? {
+        let failure = match broadcast(&world, None, &mut stopped)? {
             Command::Exit => return Ok(()),
             Command::Close => {
                 local = None;
@@ -122,6 +130,12 @@ pub fn serve_rank(build: &mut BuildLocal<'_>) -> Result<(), MpiError> {
             },
         };
         if let Some(message) = failure {
+            if let Some(signal) = pegasus_core::stop_requested() {
+                return Err(MpiError::Interrupted {
+                    signal,
+                    waiting: Vec::new(),
+                });
+            }
             eprintln!("error: rank {rank}: {message}");
             send(&world, 0, &ToRoot::Failed { message });
         }

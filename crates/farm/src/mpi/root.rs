@@ -407,9 +407,10 @@ impl Evaluator for Ranks {
     }
 
     fn backend(&self) -> BackendInfo {
+        // Ranks × each rank's threads or farm workers (every rank has rank 0's).
         BackendInfo {
             name: "mpi",
-            workers: self.size as usize,
+            workers: self.size as usize * self.local.backend().workers,
         }
     }
 
