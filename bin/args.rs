@@ -58,6 +58,27 @@ pub enum Command {
     Landscape(LandscapeArgs),
 }
 
+impl Command {
+    /// The objective flags of a command that has them.
+    pub fn objective(&self) -> Option<&ObjectiveArgs> {
+        match self {
+            Command::Eval(a) => Some(&a.objective),
+            Command::Train(a) => Some(&a.objective),
+            Command::Compare(a) => Some(&a.objective),
+            Command::Landscape(a) => Some(&a.objective),
+            _ => None,
+        }
+    }
+
+    /// The `--backend` of a command that evaluates (bench: `mpi` or the usual set).
+    pub fn backend(&self) -> Option<BackendKind> {
+        match self {
+            Command::Bench(a) => Some(a.backend),
+            _ => self.objective().map(|o| o.backend),
+        }
+    }
+}
+
 #[derive(Debug, Subcommand)]
 pub enum SimCommand {
     /// Noiseless transitions: JSON lines `{"state": [...], "action": a}` on stdin, one

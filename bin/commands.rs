@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use pegasus_core::{PolicyKind, ScenarioSet, Split};
 use pegasus_farm::WorkerOptions;
-use pegasus_session::{BenchConfig, TrainConfig};
+use pegasus_session::{BackendKind, BenchConfig, TrainConfig};
 
 use crate::args::{
     BenchArgs, CompareArgs, EnvArgs, EvalArgs, LandscapeArgs, LqgOptimumArgs, TrainArgs, WorkerArgs,
@@ -119,7 +119,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         repeats: args.repeats,
         round_trips: args.round_trips,
         farm: pegasus_session::FarmSettings::new(std::env::current_exe()?),
-        mpi: crate::config::bench_mpi(args)?,
+        mpi: (args.backend == BackendKind::Mpi).then_some((args.local, args.workers)),
     })?;
     show(&report, args.json)
 }

@@ -10,7 +10,7 @@ use pegasus_session::{
     BackendKind, BackendSpec, FarmSettings, Hyperparameters, ObjectiveChoice, PolicyChoice,
 };
 
-use crate::args::{EnvArgs, FarmArgs, ObjectiveArgs, SearchArgs};
+use crate::args::{Command, EnvArgs, FarmArgs, ObjectiveArgs, SearchArgs};
 
 /// The JSON of `--env-config`, if given, and how to name it in messages.
 fn env_config(args: &EnvArgs) -> Result<(Option<serde_json::Value>, String)> {
@@ -102,17 +102,14 @@ pub fn hyperparameters(search: &SearchArgs) -> Hyperparameters {
     }
 }
 
-/// The MPI backend `bench --backend mpi` measures besides the others.
-pub fn bench_mpi(args: &crate::args::BenchArgs) -> Result<Option<BackendSpec>> {
-    if args.backend != BackendKind::Mpi {
-        return Ok(None);
+/// The backend of a command that runs under mpirun (its errors are the command's to
+/// report).
+pub fn mpi_backend(command: &Command) -> Option<BackendSpec> {
+    match command {
+        Command::Bench(a) => {
+            let farm = FarmSettings::new(std::env::current_exe().ok()?);
+            Some(pegasus_session::mpi_backend(a.local, a.workers, &farm))
+        }
+        _ => backend(command.objective()?).ok(),
     }
-    let program = std::env::current_exe().context("cannot find the pegasus executable")?;
-    Ok(Some(BackendSpec {
-        kind: BackendKind::Mpi,
-        local: args.local,
-        workers: args.workers,
-        noise_memory: 512 << 20,
-        farm: FarmSettings::new(program),
-    }))
 }

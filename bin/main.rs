@@ -30,74 +30,17 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if let Some(code) = stray_rank(&cli.command) {
-        return ExitCode::from(code);
-    }
-    if stops_cleanly(&cli.command) {
-        pegasus_session::stop_on_signals();
-    }
-    pegasus_session::report_panics_in_one_line();
-    let run = || match std::panic::catch_unwind(|| dispatch(&cli.command)) {
-        Ok(Ok(())) => 0,
-        Ok(Err(err)) => pegasus_session::exit_for(err.as_ref()),
-        Err(_) => 1,
-    };
-    ExitCode::from(match mpi_backend(&cli.command) {
-        // SPMD: rank 0 runs the command, the other ranks serve it.
-        Some(backend) => pegasus_session::run_as_rank(&backend, run),
-        None => run(),
-    })
-}
-
-/// Refuses a command started by mpirun with another backend than mpi: each rank
-/// would run it alone, into the same files.
-fn stray_rank(command: &Command) -> Option<u8> {
-    let (rank, size) = pegasus_session::launched_rank()?;
-    let backend = match command {
-        Command::Eval(a) => a.objective.backend,
-        Command::Train(a) => a.objective.backend,
-        Command::Compare(a) => a.objective.backend,
-        Command::Landscape(a) => a.objective.backend,
-        Command::Bench(a) => a.backend,
-        _ => return None,
-    };
-    if backend == pegasus_session::BackendKind::Mpi {
-        return None;
-    }
-    if rank == 0 {
-        eprintln!(
-            "error: mpirun started {size} processes, but the backend is not mpi: add --backend mpi, or run pegasus without mpirun"
-        );
-    }
-    Some(2)
-}
-
-/// The backend of a command that runs under mpirun.
-fn mpi_backend(command: &Command) -> Option<pegasus_session::BackendSpec> {
-    let objective = match command {
-        Command::Eval(a) => &a.objective,
-        Command::Train(a) => &a.objective,
-        Command::Compare(a) => &a.objective,
-        Command::Landscape(a) => &a.objective,
-        Command::Bench(a) => return config::bench_mpi(a).ok().flatten(),
-        _ => return None,
-    };
-    let mpi = objective.backend == pegasus_session::BackendKind::Mpi;
-    mpi.then(|| config::backend(objective).ok()).flatten()
-}
-
-/// Whether SIGINT and SIGTERM stop the command cleanly (a run after its checkpoint, a farm
-/// after removing its shared memory) rather than at once (nothing to clean up).
-fn stops_cleanly(command: &Command) -> bool {
-    let farm = |o: &args::ObjectiveArgs| o.backend != pegasus_session::BackendKind::Inproc;
-    match command {
-        Command::Eval(a) => farm(&a.objective),
-        Command::Landscape(a) => farm(&a.objective),
-        _ => matches!(
-            command,
-            Command::Train(_) | Command::Compare(_) | Command::Bench(_)
-        ),
-    }
+    let command = &cli.command;
+    let cleans_up = matches!(
+        command,
+        Command::Train(_) | Command::Compare(_) | Command::Bench(_)
+    );
+    ExitCode::from(pegasus_session::run_command(
+        command.backend(),
+        cleans_up,
+        || config::mpi_backend(command),
+        || dispatch(command),
+    ))
 }
 
 fn dispatch(command: &Command) -> anyhow::Result<()> {

@@ -298,14 +298,6 @@ impl TreeMerger {
         Ok(())
     }
 
-    /// Takes in every node of `other`, a merger over the same tree.
-    pub fn absorb(&mut self, other: TreeMerger) -> Result<(), ReductionError> {
-        for (id, cells) in other.into_nodes() {
-            self.insert(id, cells)?;
-        }
-        Ok(())
-    }
-
     /// The root's cells, once every scenario is in.
     pub fn root(&self) -> Option<&[Cell]> {
         self.root.as_deref()
@@ -326,16 +318,6 @@ impl TreeMerger {
         }));
         nodes.sort_by_key(|(id, _)| (id.start(), std::cmp::Reverse(id.level)));
         nodes
-    }
-
-    /// Rows of the tree.
-    pub fn rows(&self) -> usize {
-        self.rows
-    }
-
-    /// Scenarios of the tree.
-    pub fn scenarios(&self) -> u64 {
-        self.m
     }
 }
 
@@ -370,11 +352,6 @@ impl Reduced {
     /// Rows.
     pub fn rows(&self) -> usize {
         self.cells.len()
-    }
-
-    /// Scenarios.
-    pub fn scenarios(&self) -> u64 {
-        self.m
     }
 
     /// Row `r`'s sum over the scenarios.

@@ -35,11 +35,6 @@ impl PieceQueues {
         PieceQueues { queues }
     }
 
-    /// Workers.
-    pub fn workers(&self) -> usize {
-        self.queues.len()
-    }
-
     /// Worker `w`'s queue.
     pub fn queue(&self, w: usize) -> impl Iterator<Item = &Range<u64>> {
         self.queues[w].iter()

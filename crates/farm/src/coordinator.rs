@@ -544,15 +544,12 @@ impl Farm {
             m,
             end: range.end,
         };
-        let mut outgoing: Vec<Assignment> = (0..queues.workers())
+        let mut outgoing: Vec<Assignment> = (0..slots.len())
+            .filter(|&w| slots[w] != u32::MAX)
             .flat_map(|w| {
-                queues
-                    .queue(w)
-                    .map(move |p| (w, p.clone()))
-                    .collect::<Vec<_>>()
+                let (slot, grid) = (slots[w], &grid);
+                queues.queue(w).map(move |p| grid.assignment(slot, 0, p))
             })
-            .filter(|(w, _)| slots[*w] != u32::MAX)
-            .map(|(w, p)| grid.assignment(slots[w], 0, &p))
             .collect();
         self.heard_now(&slots);
         let spin = self.options.spin;

@@ -180,6 +180,7 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
 
     let mut cache = NoiseCache::new(usize::try_from(settings.noise_budget).unwrap_or(usize::MAX));
     let mut batch: Option<Batch> = None;
+    let mut values = Vec::new();
     let half_speed =
         std::env::var(HALF_SPEED_SLOT_VAR).is_ok_and(|s| s == options.slot.to_string());
     loop {
@@ -261,7 +262,7 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
         };
         let piece = current.next_piece();
         let started = Instant::now();
-        outbox.send(current, piece, &task, &mut cache)?;
+        outbox.send(current, piece, &task, &mut cache, &mut values)?;
         if half_speed {
             std::thread::sleep(started.elapsed());
         }
@@ -442,19 +443,22 @@ impl Outbox<'_> {
         self.send_header(header)
     }
 
-    /// Computes one piece of `batch` (`rows` numbers per scenario), reduces it to its
-    /// tree node and sends that node's cells, heartbeats going out meanwhile.
+    /// Computes one piece of `batch` (`rows` numbers per scenario, into `values`,
+    /// reused from piece to piece), reduces it to its tree node and sends that
+    /// node's cells, heartbeats going out meanwhile.
     fn send(
         &self,
         batch: &Batch,
         piece: Range<u64>,
         task: &Task,
         cache: &mut NoiseCache,
+        values: &mut Vec<f64>,
     ) -> Result<(), FarmError> {
         let request = &batch.header;
         let rows = batch.what.rows(task, request.candidates as usize);
         let span = piece.start as usize..piece.end as usize;
-        let mut values = vec![0.0; rows * span.len()];
+        values.clear();
+        values.resize(rows * span.len(), 0.0);
         let started = Instant::now();
         let mut last_beat = started;
         let mut beat_error = None;
@@ -473,7 +477,7 @@ impl Outbox<'_> {
             batch.sample.payload(),
             span,
             cache,
-            &mut values,
+            values,
             &mut heartbeat,
         );
         if let Some(e) = beat_error {
@@ -483,7 +487,7 @@ impl Outbox<'_> {
             level: request.piece_level,
             index: piece.start >> request.piece_level,
         };
-        let cells = reduce(&values, rows, piece.start, id, request.scenario_count);
+        let cells = reduce(values, rows, piece.start, id, request.scenario_count);
         let mut sample = self
             .results
             .loan_slice(rows * CELL_WIRE)

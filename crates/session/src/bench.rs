@@ -29,8 +29,9 @@ pub struct BenchConfig {
     pub round_trips: usize,
     /// How the farms run.
     pub farm: FarmSettings,
-    /// The MPI backend to measure too (under mpirun), with its local backend.
-    pub mpi: Option<BackendSpec>,
+    /// The MPI ranks to measure too (under mpirun): each rank's local backend and
+    /// its threads or processes.
+    pub mpi: Option<(BackendKind, usize)>,
 }
 
 /// One backend's figures.
@@ -156,6 +157,15 @@ fn same_bits(a: &[f64], b: &[f64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
+/// The MPI backend `bench --backend mpi` measures: ranks over `local` backends of
+/// `workers` threads or processes each, with the bench's noise budget.
+pub fn mpi_backend(local: BackendKind, workers: usize, farm: &FarmSettings) -> BackendSpec {
+    BackendSpec {
+        local,
+        ..backend(BackendKind::Mpi, workers, farm)
+    }
+}
+
 fn backend(kind: BackendKind, workers: usize, farm: &FarmSettings) -> BackendSpec {
     BackendSpec {
         kind,
@@ -201,7 +211,10 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
             .iter()
             .map(|&w| backend(BackendKind::Farm, w, &config.farm)),
     );
-    specs.extend(config.mpi.clone());
+    let mpi = config
+        .mpi
+        .map(|(local, workers)| mpi_backend(local, workers, &config.farm));
+    specs.extend(mpi.clone());
     let mut contenders = specs
         .iter()
         .map(|b| {
@@ -294,8 +307,8 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
             no_spin_median_us: Some(no_spin),
         });
     }
-    if let Some(mpi) = &config.mpi {
-        let ranks = mpi_ranks();
+    if let Some(mpi) = &mpi {
+        let ranks = crate::spmd::launched_rank().map_or(1, |(_, size)| size);
         let median_us = round_trip(&one_step, ranks, mpi, config.round_trips)?;
         trips.push(RoundTrip {
             backend: "mpi",
@@ -370,15 +383,6 @@ impl std::fmt::Display for BenchReport {
         }
         Ok(())
     }
-}
-
-/// Ranks in the MPI job this process belongs to (1 outside mpirun).
-fn mpi_ranks() -> usize {
-    std::env::var("OMPI_COMM_WORLD_SIZE")
-        .or_else(|_| std::env::var("PMI_SIZE"))
-        .ok()
-        .and_then(|n| n.parse().ok())
-        .unwrap_or(1)
 }
 
 /// Median µs of `n` round trips of a batch that computes nothing worth timing: one

@@ -62,7 +62,7 @@ mod spec;
 mod spmd;
 mod train;
 
-pub use bench::{BackendFigures, BenchConfig, BenchReport, RoundTrip, bench};
+pub use bench::{BackendFigures, BenchConfig, BenchReport, RoundTrip, bench, mpi_backend};
 pub use checkpoint::{Checkpoint, CheckpointError, FORMAT_VERSION, MAGIC};
 pub use compare::{CompareRow, Comparison, compare};
 pub use error::{SessionError, signal_name};
@@ -84,5 +84,5 @@ pub use run::{Report, RunDir, Trained, optimize, report, write_atomically};
 pub use signals::stop_on_signals;
 pub use sim::step_lines;
 pub use spec::{ObjectiveChoice, PolicyChoice, build_spec};
-pub use spmd::{launched_rank, run_as_rank};
+pub use spmd::{launched_rank, refuse_stray_rank, run_as_rank, run_command};
 pub use train::{RUN_FILES, TrainConfig, TrainSummary, run_identity, train};

@@ -1,4 +1,5 @@
-//! A command under `mpirun`: rank 0 runs it, every other rank serves rank 0.
+//! How a command runs: its signal handling, its exit status, and under `mpirun`
+//! rank 0 running it while every other rank serves rank 0.
 
 use crate::objective::BackendSpec;
 
@@ -63,4 +64,57 @@ pub fn launched_rank() -> Option<(usize, usize)> {
     let size = var(&["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"])?;
     let rank = var(&["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]).unwrap_or(0);
     (size > 1).then_some((rank, size))
+}
+
+/// A command that mpirun started several times with another backend than `mpi`
+/// would run once per rank, into the same files: refused with exit status 2, rank 0
+/// saying why and the others saying nothing. `None` when it may run.
+pub fn refuse_stray_rank(backend: Option<crate::BackendKind>) -> Option<u8> {
+    let (rank, size) = launched_rank()?;
+    if backend? == crate::BackendKind::Mpi {
+        return None;
+    }
+    if rank == 0 {
+        crate::run::tell_user(format_args!(
+            "error: mpirun started {size} processes, but the backend is not mpi: add --backend mpi, or run pegasus without mpirun"
+        ));
+    }
+    Some(2)
+}
+
+/// Runs a command of the command line and returns its exit status.
+///
+/// - `backend` is the command's `--backend`, if it has one: under mpirun anything but
+///   `mpi` is refused ([`refuse_stray_rank`]).
+/// - SIGINT and SIGTERM stop the command cleanly (a run after its checkpoint, a farm or
+///   a rank after removing its shared memory) when it `cleans_up` or evaluates away
+///   from this process; otherwise they end it at once.
+/// - A panic prints one line and exits 1; an error prints its line ([`crate::exit_for`]).
+/// - With `--backend mpi`, `mpi` gives the backend spec and the command runs as one
+///   rank of the job ([`run_as_rank`]).
+pub fn run_command<E: AsRef<dyn std::error::Error + Send + Sync>>(
+    backend: Option<crate::BackendKind>,
+    cleans_up: bool,
+    mpi: impl FnOnce() -> Option<BackendSpec>,
+    command: impl FnOnce() -> Result<(), E>,
+) -> u8 {
+    if let Some(code) = refuse_stray_rank(backend) {
+        return code;
+    }
+    if cleans_up || backend.is_some_and(|b| b != crate::BackendKind::Inproc) {
+        crate::stop_on_signals();
+    }
+    crate::report_panics_in_one_line();
+    let run = || match std::panic::catch_unwind(std::panic::AssertUnwindSafe(command)) {
+        Ok(Ok(())) => 0,
+        Ok(Err(err)) => crate::exit_for(err.as_ref()),
+        Err(_) => 1,
+    };
+    match (backend == Some(crate::BackendKind::Mpi))
+        .then(mpi)
+        .flatten()
+    {
+        Some(backend) => run_as_rank(&backend, run),
+        None => run(),
+    }
 }

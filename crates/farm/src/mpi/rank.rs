@@ -11,8 +11,7 @@ use pegasus_core::{Evaluator, NodeId, Quantity, TaskSpec, TreeMerger};
 
 use super::MpiError;
 use super::pace::{Pacer, Work};
-use super::root::Idle;
-use super::wire::{Command, ToRank, ToRoot, broadcast, send, try_receive};
+use super::wire::{Command, Idle, ToRank, ToRoot, broadcast, send, try_receive};
 use crate::protocol::probe_payoffs;
 
 /// How often a rank says it is alive, computing or waiting.
@@ -168,7 +167,7 @@ fn run_batch(
     let rows = work.what.rows(local.task(), work.thetas.len() / dim);
     let mut queue = VecDeque::new();
     let mut no_more = false;
-    let mut idle = Idle::new();
+    let mut idle = Idle::in_batch();
     let mut arrived: VecDeque<ToRank> = std::mem::take(early);
     let mut take_messages =
         |queue: &mut VecDeque<u64>, no_more: &mut bool| -> Result<(), MpiError> {

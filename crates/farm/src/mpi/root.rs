@@ -11,7 +11,7 @@ use pegasus_core::{
 };
 
 use super::pace::{Pacer, Work};
-use super::wire::{Command, ToRank, ToRoot, broadcast, send, try_receive};
+use super::wire::{Command, Idle, ToRank, ToRoot, broadcast, send, try_receive};
 use super::{MpiError, poison};
 use crate::protocol::probe_payoffs;
 
@@ -69,7 +69,7 @@ impl Ranks {
         let mut ready = vec![false; size as usize];
         ready[0] = true;
         let deadline = Instant::now() + STARTUP;
-        let mut idle = Idle::new();
+        let mut idle = Idle::in_batch();
         while ready.iter().any(|r| !r) {
             match try_receive::<ToRoot>(&world, None).inspect_err(|_| poison())? {
                 Some((ToRoot::Ready { probe: theirs, dim }, from)) => {
@@ -190,13 +190,14 @@ impl Ranks {
         }
         let mut left = (all.end - all.start) as usize;
         let mut steps = 0;
-        let mut mine: Option<(u64, Range<u64>, Instant)> = None;
+        // Rank 0's piece under way: the scenarios left of it, and since when.
+        let mut mine: Option<(Range<u64>, Instant)> = None;
         let work = Work {
             what,
             scenarios,
             thetas,
         };
-        let mut idle = Idle::new();
+        let mut idle = Idle::in_batch();
         let mut looked = Instant::now();
         while left > 0 {
             // Back from a long slice (or descheduled): the others' messages may still
@@ -258,18 +259,12 @@ impl Ranks {
             }
             // Rank 0's own share, a slice at a time between the messages.
             if mine.is_none() {
-                mine = queues.next(0).map(|index| {
-                    let id = NodeId { level, index };
-                    let span = id.range(m);
-                    (
-                        index,
-                        span.start.max(range.start)..span.end.min(range.end),
-                        Instant::now(),
-                    )
-                });
+                mine = queues
+                    .next(0)
+                    .map(|index| (NodeId { level, index }.range(m), Instant::now()));
             }
             match &mut mine {
-                Some((_, rest, since)) => {
+                Some((rest, since)) => {
                     steps += self.pacer.step(self.local.as_mut(), &work, rest, into)?;
                     if rest.start == rest.end {
                         computing[0] += since.elapsed();
@@ -368,37 +363,6 @@ fn missing(ready: &[bool]) -> Vec<i32> {
         .filter(|&r| !ready[r])
         .map(|r| r as i32)
         .collect()
-}
-
-/// Waiting for a message: yields at first (an answer often comes within
-/// microseconds), then naps, leaving the cores to the processes that compute.
-#[derive(Debug)]
-pub(crate) struct Idle {
-    since: Option<Instant>,
-}
-
-impl Idle {
-    const SPIN: Duration = Duration::from_micros(200);
-    const NAP: Duration = Duration::from_micros(50);
-
-    pub fn new() -> Idle {
-        Idle { since: None }
-    }
-
-    /// One wait, after nothing arrived.
-    pub fn wait(&mut self) {
-        let since = *self.since.get_or_insert_with(Instant::now);
-        if since.elapsed() < Self::SPIN {
-            std::thread::yield_now();
-        } else {
-            std::thread::sleep(Self::NAP);
-        }
-    }
-
-    /// Something arrived: the next wait spins again.
-    pub fn reset(&mut self) {
-        self.since = None;
-    }
 }
 
 impl Evaluator for Ranks {

@@ -149,7 +149,7 @@ fn broadcast_buffer<T: Equivalence + 'static>(
             .process_at_rank(0)
             .immediate_broadcast_into(StaticScope, buffer)
     };
-    let started = Instant::now();
+    let mut idle = Idle::between_batches();
     loop {
         let tested = {
             let _serial = serialized();
@@ -163,11 +163,7 @@ fn broadcast_buffer<T: Equivalence + 'static>(
             std::mem::forget(request);
             return Err(e);
         }
-        if started.elapsed() < SPIN {
-            std::thread::yield_now();
-        } else {
-            std::thread::sleep(NAP);
-        }
+        idle.wait();
     }
     // SAFETY: `place` is the leaked box, and the completed request no longer uses it.
     Ok(unsafe { Box::from_raw(place) }.into_vec())
@@ -201,7 +197,46 @@ pub(crate) fn try_receive<T: DeserializeOwned>(
     Ok(Some((decode(&bytes, from)?, from)))
 }
 
-/// How long a waiting rank spins before it naps between tests.
-const SPIN: Duration = Duration::from_millis(1);
-/// One nap.
-const NAP: Duration = Duration::from_micros(100);
+/// Waiting for a message: yields at first (an answer often comes within
+/// microseconds), then naps, leaving the cores to the processes that compute.
+#[derive(Debug)]
+pub(crate) struct Idle {
+    since: Option<Instant>,
+    spin: Duration,
+    nap: Duration,
+}
+
+impl Idle {
+    /// Within a batch, where answers come soon.
+    pub fn in_batch() -> Idle {
+        Idle::new(Duration::from_micros(200), Duration::from_micros(50))
+    }
+
+    /// Between batches, which may be far apart.
+    pub fn between_batches() -> Idle {
+        Idle::new(Duration::from_millis(1), Duration::from_micros(100))
+    }
+
+    fn new(spin: Duration, nap: Duration) -> Idle {
+        Idle {
+            since: None,
+            spin,
+            nap,
+        }
+    }
+
+    /// One wait, after nothing arrived.
+    pub fn wait(&mut self) {
+        let since = *self.since.get_or_insert_with(Instant::now);
+        if since.elapsed() < self.spin {
+            std::thread::yield_now();
+        } else {
+            std::thread::sleep(self.nap);
+        }
+    }
+
+    /// Something arrived: the next wait spins again.
+    pub fn reset(&mut self) {
+        self.since = None;
+    }
+}
