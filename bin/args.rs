@@ -222,9 +222,13 @@ pub struct SearchArgs {
     /// fd: plain gradient ascent instead of BFGS directions.
     #[arg(long)]
     pub fd_steepest: bool,
-    /// nelder-mead: Gao & Han's adaptive coefficients.
+    /// fd: restarts from a perturbed best point once no difference step helps.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub fd_restarts: usize,
+    /// nelder-mead: the classic coefficients (1, 2, ½, ½) instead of Gao & Han's
+    /// dimension-adaptive ones (the same in two dimensions).
     #[arg(long)]
-    pub nm_adaptive: bool,
+    pub nm_classic: bool,
     /// nelder-mead: restarts after the simplex collapses.
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub nm_restarts: usize,

@@ -166,10 +166,15 @@ fn rounds_to(shown: &str, exact: f64) -> bool {
 fn summaries_agree_with_their_json_and_with_each_other() {
     let dir = Scratch::new("summaries");
     let (text_out, json_out) = (dir.join("text"), dir.join("json"));
-    let human = run(&train_args(&text_out, "fd", &[]));
+    // Without restarts, fd stops where it converged, and says so with its V̂.
+    let human = run(&train_args(&text_out, "fd", &["--fd-restarts", "0"]));
     assert!(human.status.success());
     let human = String::from_utf8_lossy(&human.stdout).into_owned();
-    let json = run_json(&train_args(&json_out, "fd", &["--json"]));
+    let json = run_json(&train_args(
+        &json_out,
+        "fd",
+        &["--fd-restarts", "0", "--json"],
+    ));
     // "fd on cartpole: V̂ = 500 ± 0 on 5 training scenarios …, 500 ± 0 on 50 held-out …"
     let shown = |marker: &str| {
         let start = human.find(marker).unwrap() + marker.len();

@@ -4,14 +4,17 @@
 //! 1965; the adaptive coefficients are Gao & Han's ("Implementing the Nelder–Mead
 //! simplex algorithm with adaptive parameters", Comput. Optim. Appl. 2012).
 //!
-//! Each iteration orders the simplex (best first), takes the centroid `x̄` of all but
-//! the worst point `x_w`, and evaluates the four trial points in **one batch**:
-//! reflection `x̄ + ρ(x̄ − x_w)`, expansion `x̄ + ρχ(x̄ − x_w)`, outside contraction
-//! `x̄ + ργ(x̄ − x_w)` and inside contraction `x̄ − γ(x̄ − x_w)`. The textbook rules then
-//! pick one of them (or shrink every point towards the best by `σ`, one more batch),
-//! exactly as the sequential method would: evaluating all four costs at most two
-//! extra evaluations but never an extra round trip. With a deterministic objective
-//! the comparisons are exact.
+//! Each iteration orders the simplex (best first), takes the centroid `c` of all but
+//! the worst point `x_w`, and evaluates reflection `c + ρ(c − x_w)` and expansion
+//! `c + ρχ(c − x_w)` in **one batch**. When the reflection does not beat the
+//! second-worst point, one more batch evaluates the contraction its value calls for:
+//! outside `c + ργ(c − x_w)` or inside `c − γ(c − x_w)`. The textbook rules then pick
+//! one point (or shrink every point towards the best by `σ`, one more batch), exactly
+//! as the sequential method would, for two or three evaluations an iteration
+//! (evaluating the expansion ahead costs at most one, and saves a round trip). With a
+//! deterministic objective the comparisons are exact. Gao & Han's coefficients are
+//! the default: in two dimensions they are the classic (1, 2, ½, ½), and in more they
+//! keep the simplex from stalling.
 //!
 //! When the simplex has collapsed (diameter and value spread below their
 //! tolerances) it restarts around its best point with the initial step, up to
@@ -27,7 +30,7 @@ use crate::validate::{Check, StateError};
 pub struct NelderMeadConfig {
     /// Edge of the initial simplex, along each axis (default 1).
     pub initial_step: f64,
-    /// Gao & Han's dimension-dependent coefficients instead of (1, 2, ½, ½).
+    /// Gao & Han's dimension-dependent coefficients (default) instead of (1, 2, ½, ½).
     pub adaptive: bool,
     /// Restarts around the best point once the simplex collapses (default 3).
     pub restarts: usize,
@@ -41,7 +44,7 @@ impl Default for NelderMeadConfig {
     fn default() -> Self {
         NelderMeadConfig {
             initial_step: 1.0,
-            adaptive: false,
+            adaptive: true,
             restarts: 3,
             x_tolerance: 1e-10,
             f_tolerance: 1e-12,
@@ -83,8 +86,16 @@ impl Coefficients {
 enum Phase {
     /// The points of a new simplex (all of them, or all but the known best).
     Simplex { keep_best: bool },
-    /// Reflection, expansion, outside and inside contraction.
+    /// Reflection and expansion.
     Trials { points: Vec<Vec<f64>> },
+    /// The contraction the reflection's value called for (outside when it beat the
+    /// worst point), and that value.
+    Contract {
+        point: Vec<f64>,
+        outside: bool,
+        #[serde(with = "crate::real")]
+        reflected: f64,
+    },
     /// Every point but the best, moved towards it.
     Shrink { points: Vec<Vec<f64>> },
 }
@@ -157,7 +168,8 @@ impl NelderMead {
             && spread <= self.config.f_tolerance * self.values[0].abs().max(1.0)
     }
 
-    fn trial_points(&self) -> Vec<Vec<f64>> {
+    /// Reflection, expansion, outside and inside contraction.
+    fn trial_points(&self) -> [Vec<f64>; 4] {
         let n = self.simplex.len() - 1;
         let worst = &self.simplex[n];
         let centroid: Vec<f64> = (0..worst.len())
@@ -176,7 +188,7 @@ impl NelderMead {
                 .map(|(c, w)| c + t * (c - w))
                 .collect()
         };
-        vec![
+        [
             along(rho),
             along(rho * chi),
             along(rho * gamma),
@@ -210,51 +222,61 @@ impl NelderMead {
             self.note = format!("restart {} around V̂ = {best}", self.restarts_done);
             return;
         }
+        let [reflection, expansion, ..] = self.trial_points();
         self.phase = Phase::Trials {
-            points: self.trial_points(),
+            points: vec![reflection, expansion],
         };
     }
 
     fn tell_trials(&mut self, points: Vec<Vec<f64>>, v: &[f64]) {
         let n = self.simplex.len() - 1;
         let (best, second_worst, worst) = (self.values[0], self.values[n - 1], self.values[n]);
-        let [reflected, expanded, outside, inside] = [v[0], v[1], v[2], v[3]];
-        let accept = if reflected > best {
-            Some(if expanded > reflected {
-                (1, "expand")
-            } else {
-                (0, "reflect")
-            })
+        let [reflected, expanded] = [v[0], v[1]];
+        if reflected > best && expanded > reflected {
+            self.accept(points[1].clone(), expanded, "expand");
         } else if reflected > second_worst {
-            Some((0, "reflect"))
-        } else if reflected > worst {
-            (outside >= reflected).then_some((2, "contract outside"))
+            self.accept(points[0].clone(), reflected, "reflect");
         } else {
-            (inside > worst).then_some((3, "contract inside"))
-        };
-        match accept {
-            Some((i, action)) => {
-                self.simplex[n] = points[i].clone();
-                self.values[n] = v[i];
-                self.note = format!("{action} to V̂ = {}", v[i]);
-                self.next_iteration();
-            }
-            None => {
-                let sigma = self.coefficients.shrink;
-                let best = self.simplex[0].clone();
-                let points = self.simplex[1..]
-                    .iter()
-                    .map(|x| {
-                        x.iter()
-                            .zip(&best)
-                            .map(|(xi, bi)| bi + sigma * (xi - bi))
-                            .collect()
-                    })
-                    .collect();
-                self.note = "shrink".into();
-                self.phase = Phase::Shrink { points };
-            }
+            let outside = reflected > worst;
+            let [.., outer, inner] = self.trial_points();
+            self.phase = Phase::Contract {
+                point: if outside { outer } else { inner },
+                outside,
+                reflected,
+            };
         }
+    }
+
+    fn tell_contraction(&mut self, point: Vec<f64>, outside: bool, reflected: f64, value: f64) {
+        let worst = self.values[self.values.len() - 1];
+        if outside && value >= reflected {
+            self.accept(point, value, "contract outside");
+        } else if !outside && value > worst {
+            self.accept(point, value, "contract inside");
+        } else {
+            let sigma = self.coefficients.shrink;
+            let best = self.simplex[0].clone();
+            let points = self.simplex[1..]
+                .iter()
+                .map(|x| {
+                    x.iter()
+                        .zip(&best)
+                        .map(|(xi, bi)| bi + sigma * (xi - bi))
+                        .collect()
+                })
+                .collect();
+            self.note = "shrink".into();
+            self.phase = Phase::Shrink { points };
+        }
+    }
+
+    /// Replaces the worst vertex by `point`.
+    fn accept(&mut self, point: Vec<f64>, value: f64, action: &str) {
+        let n = self.simplex.len() - 1;
+        self.simplex[n] = point;
+        self.values[n] = value;
+        self.note = format!("{action} to V̂ = {value}");
+        self.next_iteration();
     }
 }
 
@@ -263,7 +285,7 @@ impl NelderMead {
     /// [`AnyOptimizer::validate`](crate::AnyOptimizer::validate)'s rule): the
     /// coefficients are those n and `config.adaptive` give, the simplex has n + 1
     /// finite vertices, the values are as many as the phase has measured (sorted best
-    /// first once complete), a trial batch holds the four trial points and a shrink
+    /// first once complete), a trial batch holds reflection and expansion, a contraction its point, and a shrink
     /// the n moved vertices, and the restarts stay within their budget.
     pub fn validate(&self) -> Result<(), StateError> {
         let check = Check::new("nelder-mead");
@@ -328,12 +350,19 @@ impl NelderMead {
                     "phase.points",
                     points.len(),
                     "points",
-                    4,
-                    "reflection, expansion and both contractions",
+                    2,
+                    "reflection and expansion",
                 )?;
                 for (i, point) in points.iter().enumerate() {
                     check.point(&format!("phase.points[{i}]"), point, n)?;
                 }
+            }
+            Phase::Contract {
+                point, reflected, ..
+            } => {
+                complete("one per vertex during a contraction")?;
+                check.point("phase.point", point, n)?;
+                check.value("phase.reflected", *reflected)?;
             }
             Phase::Shrink { points } => {
                 complete("one per vertex during a shrink")?;
@@ -352,8 +381,8 @@ impl NelderMead {
         check.at_most(
             "pending",
             self.pending as u64,
-            (n + 1).max(4) as u64,
-            "batch (n + 1 vertices or 4 trials)",
+            (n + 1).max(2) as u64,
+            "batch (n + 1 vertices or 2 trials)",
         )?;
         check.not_above(
             "restarts_done",
@@ -401,6 +430,7 @@ impl Optimizer for NelderMead {
                 self.simplex[skip..].to_vec()
             }
             Phase::Trials { points } | Phase::Shrink { points } => points.clone(),
+            Phase::Contract { point, .. } => vec![point.clone()],
         };
         self.pending = batch.len();
         batch
@@ -418,6 +448,11 @@ impl Optimizer for NelderMead {
                 self.next_iteration();
             }
             Phase::Trials { points } => self.tell_trials(points, values),
+            Phase::Contract {
+                point,
+                outside,
+                reflected,
+            } => self.tell_contraction(point, outside, reflected, values[0]),
             Phase::Shrink { points } => {
                 for (i, (x, &v)) in points.into_iter().zip(values).enumerate() {
                     self.simplex[i + 1] = x;

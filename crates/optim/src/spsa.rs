@@ -4,9 +4,17 @@
 //!
 //! Each step draws a Rademacher `Δ`, evaluates `θ ± c_k Δ` in one batch and moves
 //! `θ += a_k ĝ` with `ĝᵢ = (y⁺ − y⁻)/(2c_kΔᵢ)`, `a_k = a/(A + k + 1)^α`,
-//! `c_k = c/(k + 1)^γ`, α = 0.602, γ = 0.101 (Spall's practical values). The gain `a`
-//! is set from the first gradient so that the first step moves the largest
-//! coordinate by `initial_step`, Spall's recommended calibration.
+//! `c_k = c/(k + 1)^γ`, α = 0.602, γ = 0.101 (Spall's practical values) and
+//! `A` about a tenth of the iterations. The gain `a` is calibrated as Spall
+//! ("Implementation of the simultaneous perturbation algorithm for stochastic
+//! optimization", IEEE TAES 1998) recommends, from the first gradient estimates, so
+//! that a step moves the largest coordinate by `initial_step`: from the smallest of
+//! the first [`CALIBRATION`] estimates' largest components rather than from the
+//! first alone, because one perturbed point of an unstable system can be 10⁴⁹ times
+//! worse than the other and would freeze the search with a gain of 10⁻⁵⁰. θ stays
+//! put while the gain is calibrated, and no step moves a coordinate by more than
+//! twice `initial_step` (Spall's blocking of wild steps), so the boldest of the
+//! calibrated gains cannot throw θ off.
 
 use serde::{Deserialize, Serialize};
 
@@ -44,6 +52,9 @@ impl Default for SpsaConfig {
     }
 }
 
+/// Gradient estimates whose smallest calibrates the gain.
+pub const CALIBRATION: usize = 5;
+
 /// SPSA ascent; see the module documentation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Spsa {
@@ -52,6 +63,9 @@ pub struct Spsa {
     theta: Vec<f64>,
     k: usize,
     gain: Option<f64>,
+    /// The largest component of each gradient estimate before the gain is set.
+    #[serde(with = "crate::real::vec")]
+    calibration: Vec<f64>,
     random: Random,
     delta: Vec<f64>,
     note: String,
@@ -65,6 +79,7 @@ impl Spsa {
             start,
             k: 0,
             gain: None,
+            calibration: Vec::new(),
             random: Random::new(config.seed),
             delta: Vec::new(),
             note: String::new(),
@@ -99,6 +114,16 @@ impl Spsa {
         check.count("k", self.k)?;
         if let Some(gain) = self.gain {
             check.positive("gain", gain)?;
+        }
+        check.at_most(
+            "calibration",
+            self.calibration.len() as u64,
+            CALIBRATION as u64 - 1,
+            "calibration estimates",
+        )?;
+        check.all_positive("calibration", &self.calibration)?;
+        if self.gain.is_some() && !self.calibration.is_empty() {
+            return check.inconsistent("calibration", "is kept after the gain was set");
         }
         self.random.validate(check, "random", config.seed)?;
         if !self.delta.is_empty() {
@@ -157,17 +182,35 @@ impl Optimizer for Spsa {
             .collect();
         let largest = gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
         let config = &self.config;
-        if self.gain.is_none() && largest > 0.0 {
+        if self.gain.is_none() {
+            if largest > 0.0 && largest.is_finite() {
+                self.calibration.push(largest);
+            }
+            if self.calibration.len() < CALIBRATION {
+                self.note = format!(
+                    "calibrating the gain: {} of {CALIBRATION} estimates",
+                    self.calibration.len()
+                );
+                return;
+            }
+            let smallest = std::mem::take(&mut self.calibration)
+                .into_iter()
+                .fold(f64::INFINITY, f64::min);
             self.gain =
-                Some(config.initial_step * (config.stability + 1.0).powf(config.alpha) / largest);
+                Some(config.initial_step * (config.stability + 1.0).powf(config.alpha) / smallest);
         }
         let Some(a) = self.gain else {
-            self.note = "flat so far; no step".into();
             return;
         };
+        if !largest.is_finite() {
+            self.note = "the difference overflowed; no step".into();
+            return;
+        }
         let a_k = a / (config.stability + self.k as f64).powf(config.alpha);
+        let widest = a_k * largest;
+        let blocked = (2.0 * config.initial_step / widest).min(1.0);
         for (t, g) in self.theta.iter_mut().zip(&gradient) {
-            *t += a_k * g;
+            *t += blocked * a_k * g;
         }
         self.note = format!("y± = {plus}, {minus}; a_k = {a_k:.3e}, c_k = {c:.3e}");
     }

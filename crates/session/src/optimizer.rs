@@ -89,6 +89,8 @@ pub struct Hyperparameters {
     pub fd_forward: bool,
     /// fd: plain gradient ascent instead of BFGS directions.
     pub fd_steepest: bool,
+    /// fd: restarts from a perturbed best point once no difference step helps.
+    pub fd_restarts: usize,
     /// nelder-mead: Gao & Han's adaptive coefficients.
     pub nm_adaptive: bool,
     /// nelder-mead: restarts after the simplex collapses.
@@ -120,7 +122,8 @@ impl Default for Hyperparameters {
             fd_step: 0.01,
             fd_forward: false,
             fd_steepest: false,
-            nm_adaptive: false,
+            fd_restarts: 3,
+            nm_adaptive: true,
             nm_restarts: 3,
             cmaes_population: None,
             ars_step_size: None,
@@ -173,6 +176,7 @@ pub fn build_optimizer(
     )?;
     within("--reinforce-batch", settings.reinforce_batch, 1, MAX_BATCH)?;
     within("--nm-restarts", settings.nm_restarts, 0, 1_000_000)?;
+    within("--fd-restarts", settings.fd_restarts, 0, 1_000_000)?;
     Ok(match which {
         OptimizerName::Fd => AnyOptimizer::Fd(FiniteDifference::new(
             start,
@@ -185,6 +189,8 @@ pub fn build_optimizer(
                 rel_step: positive("--fd-step", settings.fd_step)?,
                 initial_step: step,
                 quasi_newton: !settings.fd_steepest,
+                restarts: settings.fd_restarts,
+                seed,
                 ..FiniteDifferenceConfig::default()
             },
         )),
