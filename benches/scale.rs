@@ -40,6 +40,7 @@ fn main() {
             policy: PolicySpec {
                 kind: PolicyKind::Linear,
                 bias: true,
+                hidden: Vec::new(),
             },
             horizon: 200,
             discount: 1.0,

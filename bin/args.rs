@@ -210,9 +210,11 @@ fn local_kind() -> impl TypedValueParser<Value = BackendKind> {
 #[derive(Clone, Debug, Args)]
 pub struct SearchArgs {
     /// Initial step: fd's first step, nelder-mead's simplex edge, cmaes's σ₀, ars's and
-    /// random-search's exploration σ, spsa's perturbation c.
-    #[arg(long, value_name = "STEP", default_value_t = 1.0)]
-    pub step: f64,
+    /// random-search's exploration σ, spsa's perturbation c, in parameter units
+    /// [default: 1 in each parameter's natural scale, its action range over its
+    /// observation's typical size].
+    #[arg(long, value_name = "STEP")]
+    pub step: Option<f64>,
     /// fd: relative difference step h.
     #[arg(long, value_name = "H", default_value_t = 0.01)]
     pub fd_step: f64,
@@ -235,6 +237,10 @@ pub struct SearchArgs {
     /// cmaes: population λ [default: 4 + ⌊3 ln n⌋].
     #[arg(long, value_name = "LAMBDA")]
     pub cmaes_population: Option<usize>,
+    /// cmaes: IPOP restarts after a stop, each from the start with twice the
+    /// population (Auger & Hansen 2005).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub cmaes_restarts: usize,
     /// ars: step size α [default: half of --step].
     #[arg(long, value_name = "ALPHA")]
     pub ars_step_size: Option<f64>,
@@ -310,6 +316,9 @@ pub struct TrainArgs {
     /// stochastic class that fits the actions).
     #[arg(long, default_value = "linear", value_parser = policy_kind())]
     pub policy_kind: PolicyKind,
+    /// mlp: widths of the hidden tanh layers, e.g. 32,32.
+    #[arg(long, value_name = "WIDTHS", value_delimiter = ',')]
+    pub hidden: Vec<usize>,
     #[command(flatten)]
     pub bias: BiasArgs,
     /// Held-out scenarios for the final report (from the same seed, disjoint).
@@ -340,6 +349,12 @@ pub struct CompareArgs {
     pub optimizers: Vec<OptimizerName>,
     #[command(flatten)]
     pub search: SearchArgs,
+    /// Policy class.
+    #[arg(long, default_value = "linear", value_parser = policy_kind())]
+    pub policy_kind: PolicyKind,
+    /// mlp: widths of the hidden tanh layers, e.g. 32,32.
+    #[arg(long, value_name = "WIDTHS", value_delimiter = ',')]
+    pub hidden: Vec<usize>,
     #[command(flatten)]
     pub bias: BiasArgs,
     /// Held-out scenarios for the report.

@@ -39,6 +39,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         Some(&args.policy),
         PolicyKind::Linear,
         None,
+        &[],
     )?;
     let split = Split::heldout_if(args.heldout);
     let scenarios = ScenarioSet {
@@ -59,6 +60,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         args.init.as_deref(),
         args.policy_kind,
         bias,
+        &args.hidden,
     )?;
     let summary = pegasus_session::train(&TrainConfig {
         spec,
@@ -78,7 +80,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
 
 pub fn compare(args: &CompareArgs) -> Result<()> {
     let bias = args.bias.choice();
-    let (spec, _) = config::objective(&args.objective, None, PolicyKind::Linear, bias)?;
+    let (spec, _) = config::objective(&args.objective, None, args.policy_kind, bias, &args.hidden)?;
     let comparison = pegasus_session::compare(
         &spec,
         &config::backend(&args.objective)?,
@@ -92,8 +94,13 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
 
 pub fn landscape(args: &LandscapeArgs) -> Result<()> {
     let objective = &args.objective;
-    let (spec, center) =
-        config::objective(objective, args.from.as_deref(), PolicyKind::Linear, None)?;
+    let (spec, center) = config::objective(
+        objective,
+        args.from.as_deref(),
+        PolicyKind::Linear,
+        None,
+        &[],
+    )?;
     let backend = config::backend(objective)?;
     let direction = args.direction.as_deref();
     let (points, span) = (args.points, args.span);

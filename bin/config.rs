@@ -30,15 +30,18 @@ pub fn environment(args: &EnvArgs) -> Result<Arc<dyn Environment>> {
 }
 
 /// The spec of the flags and a starting θ: the policy of a file (its class and θ),
-/// or `kind` with `bias` (the environment's default if `None`) from θ = 0.
+/// or `kind` with `bias` (the environment's default if `None`) and `hidden` layers
+/// from θ = 0 (an mlp from seeded hidden weights).
 pub fn objective(
     args: &ObjectiveArgs,
     file: Option<&Path>,
     kind: PolicyKind,
     bias: Option<bool>,
+    hidden: &[usize],
 ) -> Result<(TaskSpec, Vec<f64>)> {
     let (env_config, source) = env_config(&args.env)?;
-    let policy = file.map_or(PolicyChoice::Class { kind, bias }, PolicyChoice::File);
+    let class = PolicyChoice::Class { kind, bias, hidden };
+    let policy = file.map_or(class, PolicyChoice::File);
     Ok(pegasus_session::build_spec(&ObjectiveChoice {
         env: &args.env.env,
         env_config,
@@ -92,6 +95,7 @@ pub fn hyperparameters(search: &SearchArgs) -> Hyperparameters {
         nm_adaptive: !search.nm_classic,
         nm_restarts: search.nm_restarts,
         cmaes_population: search.cmaes_population,
+        cmaes_restarts: search.cmaes_restarts,
         ars_step_size: search.ars_step_size,
         ars_directions: search.ars_directions,
         ars_top: search.ars_top,

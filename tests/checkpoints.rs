@@ -127,7 +127,7 @@ fn resume_refuses_another_env_config_or_optimizer_setting_naming_it() {
     );
     assert_user_error(
         resume_with(&["--step", "0.5"]),
-        "settings.step 0.5 (checkpoint: 1.0)",
+        "settings.step 0.5 (checkpoint: null)",
     );
     assert_user_error(
         resume_with(&["--cmaes-population", "12"]),

@@ -36,6 +36,7 @@ fn spec(env: &str, m: usize) -> TaskSpec {
         policy: PolicySpec {
             kind: PolicyKind::Linear,
             bias: true,
+            hidden: Vec::new(),
         },
         horizon: if env == "cartpole" { 500 } else { 200 },
         discount: 1.0,

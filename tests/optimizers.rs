@@ -312,3 +312,122 @@ fn the_landscape_is_a_curve_on_fixed_scenarios_and_a_cloud_on_fresh_ones() {
     assert!(drawing.starts_with("<svg") && drawing.contains("<polyline"));
     assert_eq!(drawing.matches("<circle").count(), 15);
 }
+
+/// Issue 11's classic-control rows at a reduced budget, each on the defaults (fd,
+/// no `--step`; pendulum with an mlp and cmaes, the one that swings it up): held-out
+/// V̂ at gymnasium's reward threshold or better.
+#[test]
+fn the_defaults_reach_gymnasium_thresholds_on_classic_control() {
+    let dir = Scratch::new("thresholds");
+    let rows: [(&str, &[&str], &str, &str, f64); 4] = [
+        ("cartpole", &[], "16", "500", 475.0),
+        ("acrobot", &[], "32", "1000", -100.0),
+        ("mountaincar-continuous", &[], "32", "1000", 90.0),
+        (
+            "pendulum",
+            &[
+                "--policy-kind",
+                "mlp",
+                "--hidden",
+                "16",
+                "--optimizer",
+                "cmaes",
+            ],
+            "32",
+            "3000",
+            -200.0,
+        ),
+    ];
+    for (env, extra, scenarios, budget, threshold) in rows {
+        let out = dir.join(env);
+        let mut args = vec![
+            "train",
+            "--env",
+            env,
+            "--scenarios",
+            scenarios,
+            "--seed",
+            "1",
+            "--budget",
+            budget,
+            "--heldout-scenarios",
+            "200",
+            "--workers",
+            "2",
+            "--out",
+            &out,
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let summary = run_json(&args);
+        let heldout = number(&summary, "heldout_objective");
+        assert!(
+            heldout >= threshold,
+            "{env}: held-out V̂ = {heldout} < {threshold} ({summary})"
+        );
+    }
+}
+
+/// An mlp is deterministic: the same policy file from serial, threads and the farm,
+/// and `eval` of that file gives the training V̂ of the run, bit for bit.
+#[test]
+fn an_mlp_policy_is_the_same_on_every_backend_and_evaluates_as_trained() {
+    let dir = Scratch::new("mlp-backends");
+    let mut policies = Vec::new();
+    let mut objectives = Vec::new();
+    for (name, backend) in [
+        ("serial", &["--backend", "inproc", "--workers", "1"][..]),
+        ("threads", &["--backend", "inproc", "--workers", "3"][..]),
+        ("farm", &["--backend", "farm", "--workers", "2"][..]),
+    ] {
+        let out = dir.join(name);
+        let mut args = vec![
+            "train",
+            "--env",
+            "pendulum",
+            "--optimizer",
+            "cmaes",
+            "--policy-kind",
+            "mlp",
+            "--hidden",
+            "4,3",
+            "--scenarios",
+            "12",
+            "--seed",
+            "7",
+            "--budget",
+            "80",
+            "--heldout-scenarios",
+            "10",
+            "--out",
+            &out,
+            "--json",
+        ];
+        args.extend_from_slice(backend);
+        objectives.push(number(&run_json(&args), "objective").to_bits());
+        policies.push(std::fs::read(format!("{out}/policy.json")).unwrap());
+    }
+    assert!(
+        policies.windows(2).all(|w| w[0] == w[1]),
+        "mlp policies differ"
+    );
+    assert!(objectives.windows(2).all(|w| w[0] == w[1]));
+    let file: serde_json::Value = serde_json::from_slice(&policies[0]).unwrap();
+    assert_eq!(file["kind"], "mlp");
+    assert_eq!(file["hidden"], serde_json::json!([4, 3]));
+    assert_eq!(file["layers"].as_array().unwrap().len(), 3);
+    let policy = format!("{}/policy.json", dir.join("serial"));
+    let evaluated = run_json(&[
+        "eval",
+        "--env",
+        "pendulum",
+        "--policy",
+        &policy,
+        "--scenarios",
+        "12",
+        "--seed",
+        "7",
+        "--json",
+    ]);
+    assert_eq!(number(&evaluated, "objective").to_bits(), objectives[0]);
+}

@@ -74,7 +74,10 @@ pub use evaluation::{
     check_candidate,
 };
 pub use normal::standard_normal_quantile;
-pub use policy::{PolicyClass, PolicyError, PolicyFile, PolicyKind, StepView, logistic, softmax};
+pub use policy::{
+    LayerFile, MAX_LAYERS, MAX_WIDTH, PolicyClass, PolicyError, PolicyFile, PolicyKind, StepView,
+    logistic, softmax,
+};
 pub use reduction::{Cell, NodeId, Reduced, TreeMerger, piece_level, pieces};
 pub use rollout::{Episode, Horizon, Workspace, rollout, rollout_observed};
 pub use scenario::{

@@ -17,6 +17,12 @@
 //!
 //! θ is laid out as the rows of `W` in order, then `b` (if the class has a bias), then
 //! `log_std` (gaussian only).
+//!
+//! An `mlp` computes `z` through hidden tanh layers instead,
+//! `hₗ = tanh(Wₗ hₗ₋₁ + bₗ)` from `h₀ = x`, then `z = W_out h_L + b_out`, and maps `z`
+//! to an action as `linear` does. Its θ holds each layer in turn, rows of `Wₗ` then
+//! `bₗ` (every layer has an offset). Sums run in index order, so the outputs are the
+//! same bits on every backend.
 
 use std::fmt;
 
@@ -37,15 +43,18 @@ pub enum PolicyKind {
     Softmax,
     /// Normal around `z` with a learned per-component standard deviation.
     Gaussian,
+    /// A multilayer perceptron (tanh hidden layers), then `linear`'s action mapping.
+    Mlp,
 }
 
 impl PolicyKind {
     /// All kinds, for help texts and listings.
-    pub const ALL: [PolicyKind; 4] = [
+    pub const ALL: [PolicyKind; 5] = [
         PolicyKind::Linear,
         PolicyKind::Logistic,
         PolicyKind::Softmax,
         PolicyKind::Gaussian,
+        PolicyKind::Mlp,
     ];
 
     /// The name used in policy files and on the command line.
@@ -55,6 +64,7 @@ impl PolicyKind {
             PolicyKind::Logistic => "logistic",
             PolicyKind::Softmax => "softmax",
             PolicyKind::Gaussian => "gaussian",
+            PolicyKind::Mlp => "mlp",
         }
     }
 }
@@ -95,6 +105,9 @@ pub enum PolicyError {
         /// The offending value.
         value: f64,
     },
+    /// Hidden layers given to a kind without them, or an mlp without any.
+    #[error("{0}")]
+    Layers(String),
     /// A field the kind needs is missing.
     #[error("a {kind} policy needs the field `{field}`")]
     MissingField {
@@ -104,6 +117,11 @@ pub enum PolicyError {
         field: &'static str,
     },
 }
+
+/// The most hidden layers an mlp may have.
+pub const MAX_LAYERS: usize = 8;
+/// The widest hidden layer.
+pub const MAX_WIDTH: usize = 4096;
 
 /// What a rollout shows of one step, before the simulator moves: what the policy
 /// saw, its affine outputs, its own draws, and the action it chose.
@@ -127,6 +145,8 @@ pub struct PolicyClass {
     output_dim: usize,
     bias: bool,
     actions: ActionSpace,
+    /// Hidden layer widths (mlp only).
+    hidden: Vec<usize>,
 }
 
 impl PolicyClass {
@@ -143,11 +163,12 @@ impl PolicyClass {
             space: describe(&actions),
         };
         let output_dim = match (kind, &actions) {
-            (PolicyKind::Linear, ActionSpace::Discrete(2)) => 1,
-            (PolicyKind::Linear, ActionSpace::Discrete(n)) => *n,
-            (PolicyKind::Linear | PolicyKind::Gaussian, ActionSpace::Continuous { low, .. }) => {
-                low.len()
-            }
+            (PolicyKind::Linear | PolicyKind::Mlp, ActionSpace::Discrete(2)) => 1,
+            (PolicyKind::Linear | PolicyKind::Mlp, ActionSpace::Discrete(n)) => *n,
+            (
+                PolicyKind::Linear | PolicyKind::Gaussian | PolicyKind::Mlp,
+                ActionSpace::Continuous { low, .. },
+            ) => low.len(),
             (PolicyKind::Logistic, ActionSpace::Discrete(2)) => 1,
             (PolicyKind::Softmax, ActionSpace::Discrete(n)) => *n,
             _ => return Err(does_not_fit()),
@@ -156,9 +177,57 @@ impl PolicyClass {
             kind,
             input_dim: observation_dim,
             output_dim,
-            bias,
+            bias: bias || kind == PolicyKind::Mlp,
             actions,
+            hidden: Vec::new(),
         })
+    }
+
+    /// This class with hidden layers of the given widths: an mlp needs at least one
+    /// (each 1 to [`MAX_WIDTH`] wide, at most [`MAX_LAYERS`]), any other kind none.
+    pub fn with_hidden(mut self, hidden: &[usize]) -> Result<PolicyClass, PolicyError> {
+        let layers = |problem: String| Err(PolicyError::Layers(problem));
+        match (self.kind, hidden.is_empty()) {
+            (PolicyKind::Mlp, true) => {
+                return layers("an mlp policy needs hidden layers (--hidden 32,32)".into());
+            }
+            (PolicyKind::Mlp, false) => {}
+            (kind, false) => {
+                return layers(format!("a {kind} policy has no hidden layers (use mlp)"));
+            }
+            (_, true) => return Ok(self),
+        }
+        if hidden.len() > MAX_LAYERS {
+            return layers(format!(
+                "{} hidden layers are more than {MAX_LAYERS}",
+                hidden.len()
+            ));
+        }
+        if let Some(w) = hidden.iter().find(|w| !(1..=MAX_WIDTH).contains(*w)) {
+            return layers(format!(
+                "a hidden layer must be 1 to {MAX_WIDTH} wide, not {w}"
+            ));
+        }
+        self.hidden = hidden.to_vec();
+        Ok(self)
+    }
+
+    /// The hidden layer widths (empty but for mlp).
+    pub fn hidden(&self) -> &[usize] {
+        &self.hidden
+    }
+
+    /// Numbers of scratch the action needs: the outputs, then two hidden layers.
+    pub fn scratch_len(&self) -> usize {
+        self.output_dim + 2 * self.hidden.iter().copied().max().unwrap_or(0)
+    }
+
+    /// The widths of every layer, input first, output last.
+    fn widths(&self) -> Vec<usize> {
+        let mut widths = vec![self.input_dim];
+        widths.extend_from_slice(&self.hidden);
+        widths.push(self.output_dim);
+        widths
     }
 
     /// The kind.
@@ -188,6 +257,9 @@ impl PolicyClass {
 
     /// Length of θ.
     pub fn param_count(&self) -> usize {
+        if self.kind == PolicyKind::Mlp {
+            return self.widths().windows(2).map(|w| w[1] * w[0] + w[1]).sum();
+        }
         let k = self.output_dim;
         let bias = if self.bias { k } else { 0 };
         let log_std = if self.kind == PolicyKind::Gaussian {
@@ -201,15 +273,20 @@ impl PolicyClass {
     /// Numbers the policy draws from its scenario stream each step.
     pub fn step_draws(&self) -> Draws {
         match self.kind {
-            PolicyKind::Linear => Draws::NONE,
+            PolicyKind::Linear | PolicyKind::Mlp => Draws::NONE,
             PolicyKind::Logistic | PolicyKind::Softmax => Draws::uniforms(1),
             PolicyKind::Gaussian => Draws::normals(self.output_dim),
         }
     }
 
-    /// The affine outputs `z = W·x + b` into `z`.
+    /// The outputs `z` (`W·x + b`, or the mlp's) into `z[..output_dim]`; an mlp uses
+    /// the rest of `z` ([`PolicyClass::scratch_len`] in all) for its hidden layers.
     #[inline(always)]
     pub fn outputs(&self, theta: &[f64], observation: &[f64], z: &mut [f64]) {
+        if !self.hidden.is_empty() {
+            self.mlp_outputs(theta, observation, z);
+            return;
+        }
         let n = self.input_dim;
         let k = self.output_dim;
         let (weights, rest) = theta.split_at(n * k);
@@ -240,10 +317,10 @@ impl PolicyClass {
     ) {
         self.outputs(theta, observation, z);
         match (self.kind, &self.actions) {
-            (PolicyKind::Linear, ActionSpace::Discrete(2)) => {
+            (PolicyKind::Linear | PolicyKind::Mlp, ActionSpace::Discrete(2)) => {
                 action[0] = if z[0] > 0.0 { 1.0 } else { 0.0 };
             }
-            (PolicyKind::Linear, ActionSpace::Discrete(_)) => {
+            (PolicyKind::Linear | PolicyKind::Mlp, ActionSpace::Discrete(_)) => {
                 action[0] = argmax(z) as f64;
             }
             (PolicyKind::Logistic, _) => {
@@ -270,10 +347,59 @@ impl PolicyClass {
         }
     }
 
-    /// Whether actions are drawn at random (everything but `linear`): what REINFORCE's
-    /// likelihood-ratio gradient needs.
+    fn mlp_outputs(&self, theta: &[f64], observation: &[f64], scratch: &mut [f64]) {
+        let (z, hidden) = scratch.split_at_mut(self.output_dim);
+        let width = self.hidden.iter().copied().max().unwrap_or(0);
+        let (mut from, mut to) = hidden.split_at_mut(width);
+        let mut offset = 0;
+        let mut fan_in = self.input_dim;
+        for (l, &h) in self.hidden.iter().enumerate() {
+            let layer = &theta[offset..offset + h * fan_in + h];
+            offset += layer.len();
+            let input = if l == 0 { observation } else { &from[..fan_in] };
+            dense(layer, input, &mut to[..h]);
+            for v in &mut to[..h] {
+                *v = v.tanh();
+            }
+            std::mem::swap(&mut from, &mut to);
+            fan_in = h;
+        }
+        let k = self.output_dim;
+        dense(&theta[offset..offset + k * fan_in + k], &from[..fan_in], z);
+    }
+
+    /// Whether actions are drawn at random (logistic, softmax, gaussian): what
+    /// REINFORCE's likelihood-ratio gradient needs.
     pub fn is_stochastic(&self) -> bool {
-        self.kind != PolicyKind::Linear
+        !matches!(self.kind, PolicyKind::Linear | PolicyKind::Mlp)
+    }
+
+    /// The start of a search: θ = 0, but for an mlp, whose zero is a saddle (no
+    /// gradient reaches a layer whose successor is zero), hidden weights drawn
+    /// uniformly from ±`parameter_scale` by a ChaCha stream of `seed`, with zero
+    /// offsets and a zero output layer (so the first policy is still the zero action).
+    pub fn initial_params(&self, seed: u64, observation_scale: &[f64]) -> Vec<f64> {
+        let mut theta = vec![0.0; self.param_count()];
+        if self.kind != PolicyKind::Mlp {
+            return theta;
+        }
+        use rand_core::{Rng, SeedableRng};
+        let mut key = [0u8; 32];
+        key[..8].copy_from_slice(&seed.to_le_bytes());
+        key[8..].copy_from_slice(b"pegasus-mlp-initializing");
+        let mut rng = rand_chacha::ChaCha8Rng::from_seed(key);
+        let scale = self.parameter_scale(observation_scale);
+        let widths = self.widths();
+        let mut offset = 0;
+        for w in widths.windows(2).take(self.hidden.len()) {
+            let weights = w[1] * w[0];
+            for i in offset..offset + weights {
+                let uniform = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+                theta[i] = scale[i] * (2.0 * uniform - 1.0);
+            }
+            offset += weights + w[1];
+        }
+        theta
     }
 
     /// Adds `∇θ log π(a | x)` of one step (`a` the action taken, drawn with the step's
@@ -284,7 +410,7 @@ impl PolicyClass {
         let z = &step.outputs[..k];
         let mut dz = vec![0.0; k];
         match self.kind {
-            PolicyKind::Linear => return,
+            PolicyKind::Linear | PolicyKind::Mlp => return,
             PolicyKind::Logistic => dz[0] = step.action[0] - logistic(z[0]),
             PolicyKind::Softmax => {
                 softmax(z, &mut dz);
@@ -317,6 +443,55 @@ impl PolicyClass {
         }
     }
 
+    /// Each parameter's natural scale, rounded to a power of two (so that scaling a
+    /// point and scaling it back are exact): the action's half-range (1 for discrete
+    /// or unbounded actions) over the observation's typical size
+    /// ([`Simulator::observation_scale`](crate::Simulator::observation_scale)) for a
+    /// weight, the action's half-range for an offset, 1 for a `log_std`. A unit step
+    /// in every scaled parameter then moves each output by about its action range.
+    /// In an mlp the first layer's weights take the observation's scale, later
+    /// weights `1/√fan-in` (times the action's half-range in the output layer),
+    /// hidden offsets 1.
+    pub fn parameter_scale(&self, observation_scale: &[f64]) -> Vec<f64> {
+        let action = |j: usize| match &self.actions {
+            ActionSpace::Continuous { low, high } if (high[j] - low[j]).is_finite() => {
+                (high[j] - low[j]) / 2.0
+            }
+            _ => 1.0,
+        };
+        let typical = |i: usize| match observation_scale.get(i) {
+            Some(&x) if x.is_finite() && x > 0.0 => x,
+            _ => 1.0,
+        };
+        if self.kind == PolicyKind::Mlp {
+            let widths = self.widths();
+            let last = widths.len() - 2;
+            let mut scale = Vec::with_capacity(self.param_count());
+            for (l, w) in widths.windows(2).enumerate() {
+                let (fan_in, out) = (w[0], w[1]);
+                let output = |j: usize| if l == last { action(j) } else { 1.0 };
+                for j in 0..out {
+                    scale.extend((0..fan_in).map(|i| match l {
+                        0 => output(j) / typical(i),
+                        _ => output(j) / (fan_in as f64).sqrt(),
+                    }));
+                }
+                scale.extend((0..out).map(output));
+            }
+            return scale.into_iter().map(power_of_two).collect();
+        }
+        let k = self.output_dim;
+        let mut scale = Vec::with_capacity(self.param_count());
+        for j in 0..k {
+            scale.extend((0..self.input_dim).map(|i| action(j) / typical(i)));
+        }
+        if self.bias {
+            scale.extend((0..k).map(action));
+        }
+        scale.resize(self.param_count(), 1.0);
+        scale.into_iter().map(power_of_two).collect()
+    }
+
     /// The `log_std` part of θ (gaussian only).
     fn log_std<'a>(&self, theta: &'a [f64]) -> &'a [f64] {
         &theta[theta.len() - self.output_dim..]
@@ -335,6 +510,15 @@ impl PolicyClass {
                 })
             }
         };
+        if self.kind == PolicyKind::Mlp {
+            return self.mlp_params_from_file(file);
+        }
+        if file.layers.is_some() || file.hidden.is_some() {
+            return Err(PolicyError::Layers(format!(
+                "a {} policy file has no `hidden` or `layers`",
+                self.kind
+            )));
+        }
         check_len("input_dim".into(), file.input_dim, self.input_dim)?;
         check_len("output_dim".into(), file.output_dim, self.output_dim)?;
         check_len("weights".into(), file.weights.len(), self.output_dim)?;
@@ -375,9 +559,83 @@ impl PolicyClass {
         Ok(theta)
     }
 
+    fn mlp_params_from_file(&self, file: &PolicyFile) -> Result<Vec<f64>, PolicyError> {
+        let wrong = |field: String, found: usize, expected: usize| {
+            Err(PolicyError::WrongLength {
+                field,
+                found,
+                expected,
+            })
+        };
+        if file.input_dim != self.input_dim {
+            return wrong("input_dim".into(), file.input_dim, self.input_dim);
+        }
+        if file.output_dim != self.output_dim {
+            return wrong("output_dim".into(), file.output_dim, self.output_dim);
+        }
+        if !file.weights.is_empty() || file.bias.is_some() || file.log_std.is_some() {
+            return Err(PolicyError::Layers(
+                "an mlp policy file keeps its weights in `layers`, not `weights` or `bias`".into(),
+            ));
+        }
+        let layers = file.layers.as_ref().ok_or(PolicyError::MissingField {
+            kind: self.kind,
+            field: "layers",
+        })?;
+        let widths = self.widths();
+        if layers.len() != widths.len() - 1 {
+            return wrong("layers".into(), layers.len(), widths.len() - 1);
+        }
+        let mut theta = Vec::with_capacity(self.param_count());
+        for (l, (layer, w)) in layers.iter().zip(widths.windows(2)).enumerate() {
+            if layer.weights.len() != w[1] {
+                return wrong(format!("layers[{l}].weights"), layer.weights.len(), w[1]);
+            }
+            for (j, row) in layer.weights.iter().enumerate() {
+                let field = format!("layers[{l}].weights[{j}]");
+                if row.len() != w[0] {
+                    return wrong(field, row.len(), w[0]);
+                }
+                push_finite(&mut theta, &field, row)?;
+            }
+            if layer.bias.len() != w[1] {
+                return wrong(format!("layers[{l}].bias"), layer.bias.len(), w[1]);
+            }
+            push_finite(&mut theta, &format!("layers[{l}].bias"), &layer.bias)?;
+        }
+        Ok(theta)
+    }
+
     /// The policy file holding θ.
     pub fn to_file(&self, theta: &[f64], env: &str) -> PolicyFile {
         assert_eq!(theta.len(), self.param_count(), "θ has the wrong length");
+        if self.kind == PolicyKind::Mlp {
+            let mut rest = theta;
+            let layers = self
+                .widths()
+                .windows(2)
+                .map(|w| {
+                    let (weights, after) = rest.split_at(w[0] * w[1]);
+                    let (bias, after) = after.split_at(w[1]);
+                    rest = after;
+                    LayerFile {
+                        weights: weights.chunks(w[0]).map(<[f64]>::to_vec).collect(),
+                        bias: bias.to_vec(),
+                    }
+                })
+                .collect();
+            return PolicyFile {
+                kind: self.kind,
+                input_dim: self.input_dim,
+                output_dim: self.output_dim,
+                weights: Vec::new(),
+                bias: None,
+                log_std: None,
+                hidden: Some(self.hidden.clone()),
+                layers: Some(layers),
+                env: Some(env.to_string()),
+            };
+        }
         let n = self.input_dim;
         let k = self.output_dim;
         let weights = (0..k).map(|j| theta[j * n..(j + 1) * n].to_vec()).collect();
@@ -395,6 +653,8 @@ impl PolicyClass {
             weights,
             bias,
             log_std,
+            hidden: None,
+            layers: None,
             env: Some(env.to_string()),
         }
     }
@@ -402,7 +662,9 @@ impl PolicyClass {
 
 /// The policy file of the command-line contract:
 /// `{"kind", "input_dim", "output_dim", "weights": [[rows]], "bias": [..]}`, plus
-/// `log_std` for gaussian policies and the `env` it was trained on. A linear policy
+/// `log_std` for gaussian policies and the `env` it was trained on. An mlp file
+/// holds `hidden` (the widths) and `layers` (`{"weights", "bias"}` each, input layer
+/// first) instead of `weights` and `bias`. A linear policy
 /// without `bias` is a pure gain `u = W·x`. Unknown fields are refused (a misspelt
 /// `"bais"` would otherwise drop the bias silently).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -414,7 +676,8 @@ pub struct PolicyFile {
     pub input_dim: usize,
     /// Affine outputs.
     pub output_dim: usize,
-    /// `output_dim` rows of `input_dim` numbers.
+    /// `output_dim` rows of `input_dim` numbers (empty for an mlp).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub weights: Vec<Vec<f64>>,
     /// The offset `b`, if the policy has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -422,9 +685,25 @@ pub struct PolicyFile {
     /// Per-output log standard deviation (gaussian).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub log_std: Option<Vec<f64>>,
+    /// Hidden layer widths (mlp).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hidden: Option<Vec<usize>>,
+    /// Every layer of an mlp, input layer first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layers: Option<Vec<LayerFile>>,
     /// The environment id the policy was made for.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub env: Option<String>,
+}
+
+/// One layer of an mlp policy file: `weights` (a row per output) and `bias`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerFile {
+    /// Rows of the layer's weights, one per output.
+    pub weights: Vec<Vec<f64>>,
+    /// Its offsets.
+    pub bias: Vec<f64>,
 }
 
 fn push_finite(theta: &mut Vec<f64>, field: &str, values: &[f64]) -> Result<(), PolicyError> {
@@ -443,6 +722,28 @@ fn describe(actions: &ActionSpace) -> String {
         ActionSpace::Discrete(n) => format!("{n} discrete actions"),
         ActionSpace::Continuous { low, .. } => format!("{} continuous actions", low.len()),
     }
+}
+
+/// `output = W·input + b` from a layer's parameters (rows of W, then b).
+#[inline(always)]
+fn dense(layer: &[f64], input: &[f64], output: &mut [f64]) {
+    let n = input.len();
+    let (weights, bias) = layer.split_at(output.len() * n);
+    for (j, out) in output.iter_mut().enumerate() {
+        let mut sum = 0.0;
+        for (w, x) in weights[j * n..(j + 1) * n].iter().zip(input) {
+            sum += w * x;
+        }
+        *out = sum + bias[j];
+    }
+}
+
+/// The power of two nearest `x` in ratio (1 for anything but a positive finite x).
+fn power_of_two(x: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return 1.0;
+    }
+    2f64.powi(x.log2().round().clamp(-1000.0, 1000.0) as i32)
 }
 
 /// σ(z) = 1 / (1 + e⁻ᶻ).
@@ -513,6 +814,40 @@ mod tests {
         assert_eq!(softmax.unwrap().param_count(), 21);
         let gaussian = PolicyClass::new(PolicyKind::Gaussian, 3, continuous(2), true).unwrap();
         assert_eq!(gaussian.param_count(), 2 * 3 + 2 + 2);
+    }
+
+    #[test]
+    fn an_mlp_computes_its_layers_and_round_trips_through_its_file() {
+        let mlp = PolicyClass::new(PolicyKind::Mlp, 2, continuous(1), false)
+            .and_then(|c| c.with_hidden(&[2]))
+            .unwrap();
+        // (2·2 + 2) + (1·2 + 1) parameters, every layer with offsets.
+        assert_eq!(mlp.param_count(), 9);
+        let theta = [1.0, 0.0, 0.0, 1.0, 0.5, -0.5, 2.0, -1.0, 0.25];
+        let mut z = vec![0.0; mlp.scratch_len()];
+        let x = [0.3, 0.2];
+        mlp.outputs(&theta, &x, &mut z);
+        let expected = 2.0 * (0.3f64 + 0.5).tanh() - (0.2f64 - 0.5).tanh() + 0.25;
+        assert_eq!(z[0], expected);
+        let file = mlp.to_file(&theta, "pendulum");
+        assert_eq!(file.hidden, Some(vec![2]));
+        assert_eq!(mlp.params_from_file(&file).unwrap(), theta);
+        let mut bad = file.clone();
+        bad.layers.as_mut().unwrap()[1].bias.push(1.0);
+        assert!(matches!(
+            mlp.params_from_file(&bad),
+            Err(PolicyError::WrongLength { field, .. }) if field == "layers[1].bias"
+        ));
+        let no_layers = PolicyClass::new(PolicyKind::Mlp, 2, continuous(1), false).unwrap();
+        assert!(no_layers.with_hidden(&[]).is_err());
+        let linear = PolicyClass::new(PolicyKind::Linear, 2, continuous(1), false).unwrap();
+        assert!(linear.with_hidden(&[4]).is_err());
+        // Seeded hidden weights, a zero output layer; the same for the same seed.
+        let start = mlp.initial_params(3, &[1.0, 1.0]);
+        assert_eq!(start, mlp.initial_params(3, &[1.0, 1.0]));
+        assert_ne!(start, mlp.initial_params(4, &[1.0, 1.0]));
+        assert!(start[..4].iter().all(|w| *w != 0.0 && w.abs() <= 1.0));
+        assert!(start[4..].iter().all(|w| *w == 0.0));
     }
 
     #[test]

@@ -33,7 +33,7 @@ impl Workspace {
         Workspace {
             state: vec![0.0; sim.state_dim()],
             observation: vec![0.0; sim.observation_dim()],
-            outputs: vec![0.0; policy.output_dim()],
+            outputs: vec![0.0; policy.scratch_len()],
             action: vec![0.0; sim.action_space().dim()],
         }
     }
@@ -94,7 +94,7 @@ pub fn rollout_observed<S: Simulator + ?Sized, F: FnMut(&StepView<'_>)>(
         policy.act(theta, observation, drawn, outputs, action);
         on_step(&StepView {
             observation,
-            outputs,
+            outputs: &outputs[..policy.output_dim()],
             policy_noise: drawn,
             action,
         });

@@ -59,6 +59,12 @@ pub trait Simulator: Send + Sync {
     fn state_dim(&self) -> usize;
     /// Length of the observation the policy sees.
     fn observation_dim(&self) -> usize;
+    /// The typical size of each observation component (where its bounds or the
+    /// episode's limits put it): what gives the policy's parameters their natural
+    /// scale when no `--step` is given. Ones when nothing better is known.
+    fn observation_scale(&self) -> Vec<f64> {
+        vec![1.0; self.observation_dim()]
+    }
     /// The actions it accepts.
     fn action_space(&self) -> ActionSpace;
     /// Steps in an episode unless the user sets a horizon.

@@ -39,6 +39,9 @@ pub struct PolicySpec {
     pub kind: PolicyKind,
     /// Whether the affine map has an offset `b`.
     pub bias: bool,
+    /// Hidden layer widths (mlp only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hidden: Vec<usize>,
 }
 
 /// Why bytes or values are not a valid task spec.
@@ -118,6 +121,7 @@ mod tests {
             policy: PolicySpec {
                 kind: PolicyKind::Linear,
                 bias: true,
+                hidden: Vec::new(),
             },
             horizon: 200,
             discount: 0.99,

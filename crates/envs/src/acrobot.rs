@@ -137,6 +137,11 @@ impl Simulator for Acrobot {
         6
     }
 
+    /// Cosines and sines, then gymnasium's velocity bounds.
+    fn observation_scale(&self) -> Vec<f64> {
+        vec![1.0, 1.0, 1.0, 1.0, MAX_VEL_1, MAX_VEL_2]
+    }
+
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Discrete(3)
     }

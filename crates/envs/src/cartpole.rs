@@ -89,6 +89,12 @@ impl Simulator for CartPole {
         4
     }
 
+    /// The termination limits for position and angle; 1 m/s and 1 rad/s for the
+    /// unbounded velocities.
+    fn observation_scale(&self) -> Vec<f64> {
+        vec![X_THRESHOLD, 1.0, THETA_THRESHOLD, 1.0]
+    }
+
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Discrete(2)
     }

@@ -244,6 +244,7 @@ pub fn build_task(spec: &pegasus_core::TaskSpec) -> Result<pegasus_core::Task, E
         sim.action_space(),
         spec.policy.bias,
     )
+    .and_then(|class| class.with_hidden(&spec.policy.hidden))
     .map_err(|error| EnvError::Policy {
         env: sim.id(),
         error,

@@ -1538,6 +1538,8 @@ mod tests {
             weights: vec![vec![1.0, 2.0], vec![3.0, 4.0]],
             bias: None,
             log_std: None,
+            hidden: None,
+            layers: None,
             env: None,
         };
         assert_eq!(

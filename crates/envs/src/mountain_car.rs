@@ -164,6 +164,11 @@ impl Simulator for MountainCar {
         2
     }
 
+    /// Half the position range, and the speed limit.
+    fn observation_scale(&self) -> Vec<f64> {
+        vec![(MAX_POSITION - MIN_POSITION) / 2.0, MAX_SPEED]
+    }
+
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Continuous {
             low: vec![-1.0],

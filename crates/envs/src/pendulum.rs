@@ -94,6 +94,11 @@ impl Simulator for Pendulum {
         3
     }
 
+    /// Cosine and sine, then the speed limit.
+    fn observation_scale(&self) -> Vec<f64> {
+        vec![1.0, 1.0, MAX_SPEED]
+    }
+
     fn action_space(&self) -> ActionSpace {
         ActionSpace::Continuous {
             low: vec![-MAX_TORQUE],

@@ -279,3 +279,40 @@ fn ars_v2_normalization_beats_v1_on_badly_scaled_inputs() {
         final_values[1]
     );
 }
+
+/// −Rastrigin: many local optima on a grid, the global one 0 at the origin.
+fn rastrigin(x: &[f64]) -> f64 {
+    -x.iter()
+        .map(|xi| xi * xi - 10.0 * (2.0 * std::f64::consts::PI * xi).cos() + 10.0)
+        .sum::<f64>()
+}
+
+#[test]
+fn ipop_restarts_with_growing_populations_escape_rastrigin_local_optima() {
+    let cmaes = |restarts| {
+        AnyOptimizer::Cmaes(CmaEs::new(
+            vec![3.0; 4],
+            CmaEsConfig {
+                sigma: 2.0,
+                seed: 1,
+                restarts,
+                ..CmaEsConfig::default()
+            },
+        ))
+    };
+    let plain = maximize(&mut cmaes(0), rastrigin, 4, 40_000);
+    let mut ipop = cmaes(6);
+    let restarted = maximize(&mut ipop, rastrigin, 4, 40_000);
+    assert!(
+        plain.best_value < -0.5,
+        "one search already found {}",
+        plain.best_value
+    );
+    assert!(
+        restarted.best_value > -1e-9,
+        "IPOP ends at {} after {} evaluations",
+        restarted.best_value,
+        restarted.evaluations
+    );
+    assert!(restarted.evaluations > plain.evaluations);
+}

@@ -12,6 +12,12 @@
 //! step size `σ`. Stops when `σ·max √Cᵢᵢ` falls below `tol_x`, when `C` becomes
 //! ill-conditioned (10¹⁴), or when the best values of the last `10 + 30n/λ`
 //! generations lie within `tol_fun` of each other.
+//!
+//! With `restarts` (IPOP-CMA-ES, Auger & Hansen, "A restart CMA evolution strategy
+//! with increasing population size", CEC 2005), a stop is followed by a fresh search
+//! from the start with σ₀ and twice the population, up to `restarts` times: larger
+//! populations see past local optima that a small one falls into. The run keeps the
+//! best point of every search.
 
 use nalgebra::{Cholesky, DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
@@ -33,6 +39,9 @@ pub struct CmaEsConfig {
     pub tol_fun: f64,
     /// Seed of the sampling stream.
     pub seed: u64,
+    /// IPOP restarts after a stop, each with twice the population (default 0).
+    #[serde(default)]
+    pub restarts: usize,
 }
 
 impl Default for CmaEsConfig {
@@ -43,6 +52,7 @@ impl Default for CmaEsConfig {
             tol_x: 1e-11,
             tol_fun: 1e-12,
             seed: 0,
+            restarts: 0,
         }
     }
 }
@@ -129,6 +139,9 @@ pub struct CmaEs {
     pending: Vec<Vec<f64>>,
     #[serde(with = "crate::real::vec")]
     recent_best: Vec<f64>,
+    /// IPOP restarts made so far.
+    #[serde(default)]
+    restarts_done: usize,
     note: String,
     converged: Option<String>,
 }
@@ -161,10 +174,54 @@ impl CmaEs {
             generation: 0,
             pending: Vec::new(),
             recent_best: Vec::new(),
+            restarts_done: 0,
             note: String::new(),
             converged: None,
             config,
         }
+    }
+
+    /// The population of the current search: the configured one, doubled per restart.
+    fn population(&self) -> Option<usize> {
+        let base = CmaConstants::new(self.start.len().max(1), self.config.population).lambda;
+        match self.restarts_done {
+            0 => self.config.population,
+            r => Some(base << r.min(40)),
+        }
+    }
+
+    /// After a stop: a fresh search with twice the population, if restarts remain and
+    /// the population stays within bounds.
+    fn restart(&mut self) {
+        let Some(reason) = self.converged.clone() else {
+            return;
+        };
+        let n = self.start.len();
+        let next = CmaConstants::new(n.max(1), self.config.population).lambda
+            << (self.restarts_done + 1).min(40);
+        if self.restarts_done >= self.config.restarts
+            || next > MAX_POPULATION
+            || next as u128 * n as u128 > crate::MAX_BATCH_NUMBERS as u128
+        {
+            return;
+        }
+        self.restarts_done += 1;
+        let identity = to_rows(&DMatrix::identity(n, n));
+        self.constants = CmaConstants::new(n.max(1), Some(next));
+        self.mean = self.start.clone();
+        self.sigma = self.config.sigma;
+        self.covariance = identity.clone();
+        self.basis = identity;
+        self.scales = vec![1.0; n];
+        self.p_sigma = vec![0.0; n];
+        self.p_c = vec![0.0; n];
+        self.recent_best.clear();
+        self.pending.clear();
+        self.converged = None;
+        self.note = format!(
+            "{reason}; IPOP restart {} with λ = {next}",
+            self.restarts_done
+        );
     }
 
     /// `B D z`.
@@ -348,6 +405,19 @@ impl CmaEs {
         }
         check.non_negative("config.tol_x", config.tol_x)?;
         check.non_negative("config.tol_fun", config.tol_fun)?;
+        check.count("config.restarts", config.restarts)?;
+        check.not_above(
+            "restarts_done",
+            self.restarts_done,
+            "config.restarts",
+            config.restarts,
+        )?;
+        check.at_most(
+            "restarts_done",
+            self.restarts_done as u64,
+            40u64,
+            "restarts",
+        )?;
 
         self.validate_constants(check, n)?;
         let k = &self.constants;
@@ -403,11 +473,11 @@ impl CmaEs {
             return check.out_of_range("constants.mu", 0, "at least 1");
         }
         check.not_above("constants.mu", k.mu, "constants.lambda", k.lambda)?;
-        let expected = CmaConstants::new(n.max(1), self.config.population);
+        let expected = CmaConstants::new(n.max(1), self.population());
         let because = || {
             format!(
-                "n = {n} and `config.population` {:?} give",
-                self.config.population
+                "n = {n}, `config.population` {:?} and {} restarts give",
+                self.config.population, self.restarts_done
             )
         };
         for (field, found, wanted) in [
@@ -561,6 +631,7 @@ impl Optimizer for CmaEs {
     fn tell(&mut self, values: &[f64]) {
         assert_eq!(values.len(), self.pending.len(), "tell follows ask");
         self.tell_generation(values);
+        self.restart();
     }
 
     fn converged(&self) -> Option<String> {

@@ -499,6 +499,7 @@ mod tests {
                     CmaEsConfig {
                         sigma: 0.5,
                         seed: 3,
+                        restarts: 2,
                         ..CmaEsConfig::default()
                     },
                 )),

@@ -117,6 +117,7 @@ impl BenchConfig {
                 None => crate::spec::PolicyChoice::Class {
                     kind: pegasus_core::PolicyKind::Linear,
                     bias: None,
+                    hidden: &[],
                 },
             },
             horizon,

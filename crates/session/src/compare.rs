@@ -11,6 +11,7 @@ use crate::objective::{BackendSpec, build_evaluator};
 use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 use crate::reinforce::reinforce;
 use crate::run::{optimize, report};
+use crate::scaling::Scaling;
 
 /// One optimizer's line of the table.
 #[derive(Clone, Debug, Serialize)]
@@ -152,7 +153,11 @@ pub fn compare(
     crate::spec::check_scenario_count("--heldout-scenarios", heldout.count)?;
     let mut evaluator = build_evaluator(spec, backend)?;
     let class = evaluator.task().policy().clone();
-    let start = vec![0.0; class.param_count()];
+    let start = class.initial_params(
+        training.seed,
+        &evaluator.task().simulator().observation_scale(),
+    );
+    let scaling = Scaling::for_run(settings, &class, evaluator.task().simulator());
     let mut rows = Vec::with_capacity(optimizers.len());
     for &which in optimizers {
         let started = Instant::now();
@@ -173,6 +178,7 @@ pub fn compare(
             optimize(
                 evaluator.as_mut(),
                 &training,
+                &scaling,
                 optimizer,
                 state,
                 0,

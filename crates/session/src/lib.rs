@@ -19,7 +19,7 @@
 //! let spec = TaskSpec {
 //!     env: "cartpole".into(),
 //!     env_config: None,
-//!     policy: PolicySpec { kind: PolicyKind::Linear, bias: true },
+//!     policy: PolicySpec { kind: PolicyKind::Linear, bias: true, hidden: vec![] },
 //!     horizon: 500,
 //!     discount: 1.0,
 //!     scenarios: ScenarioSet::training(1, 64),
@@ -56,6 +56,7 @@ mod optimizer;
 mod proptests;
 mod reinforce;
 mod run;
+mod scaling;
 mod signals;
 mod sim;
 mod spec;
@@ -81,6 +82,7 @@ pub use optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 pub use pegasus_core::{Evaluator, TaskSpec};
 pub use reinforce::{reinforce, stochastic_kind};
 pub use run::{Report, RunDir, Trained, optimize, report, write_atomically};
+pub use scaling::Scaling;
 pub use signals::stop_on_signals;
 pub use sim::step_lines;
 pub use spec::{ObjectiveChoice, PolicyChoice, build_spec};

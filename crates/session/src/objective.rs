@@ -228,6 +228,7 @@ pub fn policy_for_env(
         sim.action_space(),
         file.bias.is_some(),
     )
+    .and_then(|class| class.with_hidden(file.hidden.as_deref().unwrap_or_default()))
     .map_err(|e| refuse(e.to_string()))?;
     let theta = class
         .params_from_file(&file)
@@ -235,6 +236,7 @@ pub fn policy_for_env(
     let spec = PolicySpec {
         kind: class.kind(),
         bias: class.has_bias(),
+        hidden: class.hidden().to_vec(),
     };
     Ok((spec, theta))
 }

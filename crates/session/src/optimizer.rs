@@ -81,8 +81,9 @@ impl FromStr for OptimizerName {
 #[serde(deny_unknown_fields, default)]
 pub struct Hyperparameters {
     /// Initial step: fd's first step, nelder-mead's simplex edge, cmaes's σ₀, ars's and
-    /// random-search's exploration σ, spsa's perturbation c.
-    pub step: f64,
+    /// random-search's exploration σ, spsa's perturbation c. `None`: 1 in each
+    /// parameter's natural scale (see [`crate::Scaling`]).
+    pub step: Option<f64>,
     /// fd: relative difference step h.
     pub fd_step: f64,
     /// fd: forward differences instead of central.
@@ -97,6 +98,8 @@ pub struct Hyperparameters {
     pub nm_restarts: usize,
     /// cmaes: population λ (default 4 + ⌊3 ln n⌋).
     pub cmaes_population: Option<usize>,
+    /// cmaes: IPOP restarts after a stop, each with twice the population.
+    pub cmaes_restarts: usize,
     /// ars: step size α (default half of `step`).
     pub ars_step_size: Option<f64>,
     /// ars: directions N per iteration.
@@ -118,7 +121,7 @@ pub struct Hyperparameters {
 impl Default for Hyperparameters {
     fn default() -> Hyperparameters {
         Hyperparameters {
-            step: 1.0,
+            step: None,
             fd_step: 0.01,
             fd_forward: false,
             fd_steepest: false,
@@ -126,6 +129,7 @@ impl Default for Hyperparameters {
             nm_adaptive: true,
             nm_restarts: 3,
             cmaes_population: None,
+            cmaes_restarts: 0,
             ars_step_size: None,
             ars_directions: 8,
             ars_top: 4,
@@ -163,7 +167,7 @@ pub fn build_optimizer(
     budget: usize,
     seed: u64,
 ) -> Result<AnyOptimizer, SessionError> {
-    let step = positive("--step", settings.step)?;
+    let step = positive("--step", settings.step.unwrap_or(1.0))?;
     // Counts that size a batch: bounded before anything is allocated.
     if let Some(lambda) = settings.cmaes_population {
         within("--cmaes-population", lambda, 2, MAX_BATCH)?;
@@ -177,6 +181,7 @@ pub fn build_optimizer(
     within("--reinforce-batch", settings.reinforce_batch, 1, MAX_BATCH)?;
     within("--nm-restarts", settings.nm_restarts, 0, 1_000_000)?;
     within("--fd-restarts", settings.fd_restarts, 0, 1_000_000)?;
+    within("--cmaes-restarts", settings.cmaes_restarts, 0, 20)?;
     Ok(match which {
         OptimizerName::Fd => AnyOptimizer::Fd(FiniteDifference::new(
             start,
@@ -208,11 +213,18 @@ pub fn build_optimizer(
             CmaEsConfig {
                 sigma: step,
                 population: settings.cmaes_population,
+                restarts: settings.cmaes_restarts,
                 seed,
                 ..CmaEsConfig::default()
             },
         )),
         OptimizerName::Ars => {
+            if settings.ars_v2 && !class.hidden().is_empty() {
+                return Err(SessionError::setting(
+                    "--ars-v2",
+                    "normalizes a linear policy's inputs; an mlp has no such layout",
+                ));
+            }
             let normalize = settings.ars_v2.then(|| LinearShape {
                 inputs: class.input_dim(),
                 outputs: class.output_dim(),

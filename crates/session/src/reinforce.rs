@@ -51,6 +51,7 @@ pub fn reinforce(
         policy: PolicySpec {
             kind: stochastic_kind(&linear),
             bias: spec.policy.bias,
+            hidden: Vec::new(),
         },
         ..spec.clone()
     };

@@ -12,6 +12,7 @@ use serde_json::json;
 
 use crate::checkpoint::Checkpoint;
 use crate::error::SessionError;
+use crate::scaling::Scaling;
 
 /// What a training run produced.
 #[derive(Clone, Debug)]
@@ -44,7 +45,7 @@ pub struct RunDir {
     identity: String,
     progress: bool,
     /// The class and environment of `best_policy.json`, and the bits last written.
-    best: Option<(PolicyClass, String, Vec<u64>)>,
+    best: Option<(PolicyClass, String, Scaling, Vec<u64>)>,
     /// Wall time spent by the run's earlier invocations (resumed runs).
     seconds_before: f64,
 }
@@ -125,8 +126,8 @@ impl RunDir {
 
     /// Keeps `best_policy.json` up to date with the run's best point, a policy of
     /// `class` for environment `env`.
-    pub fn track_best_policy(&mut self, class: PolicyClass, env: &str) {
-        self.best = Some((class, env.to_string(), Vec::new()));
+    pub fn track_best_policy(&mut self, class: PolicyClass, env: &str, scaling: Scaling) {
+        self.best = Some((class, env.to_string(), scaling, Vec::new()));
     }
 
     /// Whether to print a line per batch on stderr.
@@ -151,10 +152,10 @@ impl RunDir {
         seconds: f64,
     ) -> Result<(), SessionError> {
         self.append(line)?;
-        if let Some((class, env, written)) = &mut self.best {
+        if let Some((class, env, scaling, written)) = &mut self.best {
             let bits: Vec<u64> = state.best.iter().map(|x| x.to_bits()).collect();
             if !state.best.is_empty() && bits != *written {
-                let file = class.to_file(&state.best, env);
+                let file = class.to_file(&scaling.to_theta(&state.best), env);
                 let text = serde_json::to_string_pretty(&file).expect("a policy serializes") + "\n";
                 let path = self.checkpoint.with_file_name(Self::BEST_POLICY);
                 write_atomically(&path, text.as_bytes())?;
@@ -211,11 +212,13 @@ fn history_prefix(path: &Path, iterations: usize) -> Result<String, SessionError
 
 /// Runs a PEGASUS optimizer from (`optimizer`, `state`) on the training scenarios
 /// through `evaluator` within `budget` evaluations, recording every batch in `run_dir`
-/// (if any). ARS V2's observation statistics come from the evaluator too, so under the
-/// farm the workers compute them.
+/// (if any). The optimizer searches `u`, with θ = `scaling`(u). ARS V2's observation
+/// statistics come from the evaluator too, so under the farm the workers compute them.
+#[allow(clippy::too_many_arguments)]
 pub fn optimize(
     evaluator: &mut dyn Evaluator,
     training: &ScenarioSet,
+    scaling: &Scaling,
     mut optimizer: AnyOptimizer,
     mut state: RunState,
     faulted: usize,
@@ -227,17 +230,21 @@ pub fn optimize(
     let seconds = || before + started.elapsed().as_secs_f64();
     let class = evaluator.task().policy().clone();
     if let Some(dir) = run_dir.as_deref_mut() {
-        dir.track_best_policy(class.clone(), evaluator.task().simulator().id());
+        dir.track_best_policy(
+            class.clone(),
+            evaluator.task().simulator().id(),
+            scaling.clone(),
+        );
     }
     let mut faulted = faulted;
     let mut first_fault: Option<Fault> = None;
     let stop = {
         let evaluator = std::cell::RefCell::new(&mut *evaluator);
         let faults = std::cell::RefCell::new((&mut faulted, &mut first_fault));
-        let mut evaluate = |thetas: &[f64]| -> Result<Vec<f64>, SessionError> {
+        let mut evaluate = |points: &[f64]| -> Result<Vec<f64>, SessionError> {
             let evaluation = evaluator
                 .borrow_mut()
-                .evaluate(training, thetas)
+                .evaluate(training, &scaling.to_theta(points))
                 .map_err(|e| crate::signals::stopped_in_batch(e.into()))?;
             let mut faults = faults.borrow_mut();
             *faults.0 += evaluation.faults().len();
@@ -246,10 +253,10 @@ pub fn optimize(
             }
             Ok(evaluation.values_or(f64::NEG_INFINITY))
         };
-        let mut inputs = |theta: &[f64]| -> Result<InputStatistics, SessionError> {
+        let mut inputs = |point: &[f64]| -> Result<InputStatistics, SessionError> {
             let s = evaluator
                 .borrow_mut()
-                .observation_statistics(training, theta)?;
+                .observation_statistics(training, &scaling.to_theta(point))?;
             Ok(InputStatistics {
                 count: s.count,
                 sum: s.sum,
@@ -310,7 +317,7 @@ pub fn optimize(
         ));
     }
     Ok(Trained {
-        theta: state.best,
+        theta: scaling.to_theta(&state.best),
         class,
         evaluations: state.evaluations,
         rollouts: state.evaluations * training.count,
@@ -326,6 +333,7 @@ impl Trained {
     /// The result of a run that had already finished when it was resumed.
     pub fn finished(
         class: PolicyClass,
+        scaling: &Scaling,
         state: RunState,
         faulted: usize,
         stop: String,
@@ -337,7 +345,7 @@ impl Trained {
             evaluations: state.evaluations,
             iterations: state.iterations,
             best_value: Some(state.best_value),
-            theta: state.best,
+            theta: scaling.to_theta(&state.best),
             class,
             stop,
             seconds,

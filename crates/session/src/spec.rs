@@ -14,12 +14,15 @@ use crate::objective::policy_from_file;
 pub enum PolicyChoice<'a> {
     /// A policy file: its class and its θ.
     File(&'a Path),
-    /// A class, from θ = 0; `bias: None` takes the environment's default.
+    /// A class, from θ = 0 (an mlp from seeded hidden weights); `bias: None` takes
+    /// the environment's default.
     Class {
         /// The family.
         kind: PolicyKind,
         /// With an offset `b`?
         bias: Option<bool>,
+        /// Hidden layer widths (mlp).
+        hidden: &'a [usize],
     },
 }
 
@@ -64,12 +67,13 @@ pub fn build_spec(choice: &ObjectiveChoice<'_>) -> Result<(TaskSpec, Vec<f64>), 
             let (policy, theta) = policy_from_file(path, env.as_ref())?;
             (policy, Some(theta))
         }
-        PolicyChoice::Class { kind, bias } => {
+        PolicyChoice::Class { kind, bias, hidden } => {
             let bias = match bias {
                 Some(bias) => bias,
                 None => pegasus_envs::info(choice.env)?.default_bias,
             };
-            (PolicySpec { kind, bias }, None)
+            let hidden = hidden.to_vec();
+            (PolicySpec { kind, bias, hidden }, None)
         }
     };
     let spec = TaskSpec {
@@ -83,7 +87,10 @@ pub fn build_spec(choice: &ObjectiveChoice<'_>) -> Result<(TaskSpec, Vec<f64>), 
         scenarios: ScenarioSet::training(choice.seed, choice.scenarios),
     };
     let task = pegasus_envs::build_task(&spec)?;
-    let theta = theta.unwrap_or_else(|| vec![0.0; task.dim()]);
+    let theta = theta.unwrap_or_else(|| {
+        let scale = task.simulator().observation_scale();
+        task.policy().initial_params(choice.seed, &scale)
+    });
     Ok((spec, theta))
 }
 

@@ -14,6 +14,7 @@ use crate::objective::{BackendSpec, build_evaluator};
 use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 use crate::reinforce::reinforce;
 use crate::run::{RunDir, Trained, optimize, report, write_atomically};
+use crate::scaling::Scaling;
 
 /// Everything a training run is made of.
 #[derive(Clone, Debug)]
@@ -177,6 +178,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
         ));
     }
     let identity = run_identity(config);
+    let scaling = Scaling::for_run(&config.settings, &class, evaluator.task().simulator());
 
     let trained = if config.optimizer == OptimizerName::Reinforce {
         if config.resume {
@@ -211,7 +213,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
             let optimizer = build_optimizer(
                 config.optimizer,
                 &config.settings,
-                config.start.clone(),
+                scaling.to_search(&config.start),
                 &class,
                 config.budget,
                 training.seed,
@@ -229,15 +231,22 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
         write_json(&out.join("task.json"), spec)?;
         match finished {
             // Resuming a finished run is idempotent: nothing is evaluated or appended.
-            Some(stop) => {
-                Trained::finished(class.clone(), state, faulted, stop, training.count, seconds)
-            }
+            Some(stop) => Trained::finished(
+                class.clone(),
+                &scaling,
+                state,
+                faulted,
+                stop,
+                training.count,
+                seconds,
+            ),
             None => {
                 let resume_after = config.resume.then_some((state.iterations, seconds));
                 let mut dir = RunDir::open(out, identity, resume_after, config.progress)?;
                 optimize(
                     evaluator.as_mut(),
                     &training,
+                    &scaling,
                     optimizer,
                     state,
                     faulted,
