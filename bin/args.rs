@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 use pegasus_core::PolicyKind;
-use pegasus_session::{BackendKind, FarmSettings, OptimizerName};
+use pegasus_session::{BackendKind, FarmSettings, Hyperparameters, OptimizerName, PolicyChoice};
 
 /// PEGASUS policy search: fix the simulator's random numbers in advance, then optimize
 /// the now-deterministic averaged payoff, in process or on a farm of worker processes.
@@ -206,6 +206,10 @@ fn local_kind() -> impl TypedValueParser<Value = BackendKind> {
     one_of(BackendKind::LOCAL_NAMES, |name| name.parse().ok())
 }
 
+/// The library's defaults, which the flags show and start from.
+static DEFAULTS: std::sync::LazyLock<Hyperparameters> =
+    std::sync::LazyLock::new(Hyperparameters::default);
+
 /// Optimizer hyperparameters; each applies to the optimizer its name starts with.
 #[derive(Clone, Debug, Args)]
 pub struct SearchArgs {
@@ -216,7 +220,7 @@ pub struct SearchArgs {
     #[arg(long, value_name = "STEP")]
     pub step: Option<f64>,
     /// fd: relative difference step h.
-    #[arg(long, value_name = "H", default_value_t = 0.01)]
+    #[arg(long, value_name = "H", default_value_t = DEFAULTS.fd_step)]
     pub fd_step: f64,
     /// fd: forward differences (n evaluations per gradient) instead of central (2n).
     #[arg(long)]
@@ -225,30 +229,30 @@ pub struct SearchArgs {
     #[arg(long)]
     pub fd_steepest: bool,
     /// fd: restarts from a perturbed best point once no difference step helps.
-    #[arg(long, value_name = "N", default_value_t = 3)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULTS.fd_restarts)]
     pub fd_restarts: usize,
     /// nelder-mead: the classic coefficients (1, 2, ½, ½) instead of Gao & Han's
     /// dimension-adaptive ones (the same in two dimensions).
     #[arg(long)]
     pub nm_classic: bool,
     /// nelder-mead: restarts after the simplex collapses.
-    #[arg(long, value_name = "N", default_value_t = 3)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULTS.nm_restarts)]
     pub nm_restarts: usize,
     /// cmaes: population λ [default: 4 + ⌊3 ln n⌋].
     #[arg(long, value_name = "LAMBDA")]
     pub cmaes_population: Option<usize>,
     /// cmaes: IPOP restarts after a stop, each from the start with twice the
     /// population (Auger & Hansen 2005).
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULTS.cmaes_restarts)]
     pub cmaes_restarts: usize,
     /// ars: step size α [default: half of --step].
     #[arg(long, value_name = "ALPHA")]
     pub ars_step_size: Option<f64>,
     /// ars: directions N per iteration.
-    #[arg(long, value_name = "N", default_value_t = 8)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULTS.ars_directions)]
     pub ars_directions: usize,
     /// ars: top directions b kept.
-    #[arg(long, value_name = "B", default_value_t = 4)]
+    #[arg(long, value_name = "B", default_value_t = DEFAULTS.ars_top)]
     pub ars_top: usize,
     /// ars: V2, normalize the policy's inputs by their running statistics.
     #[arg(long)]
@@ -257,19 +261,26 @@ pub struct SearchArgs {
     #[arg(long, value_name = "STEP")]
     pub spsa_initial_step: Option<f64>,
     /// reinforce: Adam's learning rate.
-    #[arg(long, value_name = "RATE", default_value_t = 0.05)]
+    #[arg(long, value_name = "RATE", default_value_t = DEFAULTS.learning_rate)]
     pub learning_rate: f64,
     /// reinforce: episodes per update.
-    #[arg(long, value_name = "N", default_value_t = 16, value_parser = positive_count)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULTS.reinforce_batch, value_parser = positive_count)]
     pub reinforce_batch: usize,
     /// reinforce (gaussian policies): initial action standard deviation.
-    #[arg(long, value_name = "SIGMA", default_value_t = 0.5)]
+    #[arg(long, value_name = "SIGMA", default_value_t = DEFAULTS.reinforce_std)]
     pub reinforce_std: f64,
 }
 
-/// Whether the policy has an offset b.
+/// The policy class to search.
 #[derive(Debug, Args)]
-pub struct BiasArgs {
+pub struct PolicyArgs {
+    /// Policy class (ignored with --init, which brings its own; reinforce uses the
+    /// stochastic class that fits the actions).
+    #[arg(long, default_value = "linear", value_parser = policy_kind())]
+    pub policy_kind: PolicyKind,
+    /// mlp: widths of the hidden tanh layers, e.g. 32,32.
+    #[arg(long, value_name = "WIDTHS", value_delimiter = ',')]
+    pub hidden: Vec<usize>,
     /// Give the policy an offset b [default: per environment].
     #[arg(long, conflicts_with = "no_bias")]
     pub bias: bool,
@@ -278,10 +289,14 @@ pub struct BiasArgs {
     pub no_bias: bool,
 }
 
-impl BiasArgs {
-    /// The choice, `None` leaving it to the environment.
-    pub fn choice(&self) -> Option<bool> {
-        (self.bias || self.no_bias).then_some(self.bias)
+impl PolicyArgs {
+    /// The class chosen; `bias: None` leaves it to the environment.
+    pub fn choice(&self) -> PolicyChoice<'_> {
+        PolicyChoice::Class {
+            kind: self.policy_kind,
+            bias: (self.bias || self.no_bias).then_some(self.bias),
+            hidden: &self.hidden,
+        }
     }
 }
 
@@ -312,15 +327,8 @@ pub struct TrainArgs {
     /// Policy file to start from [default: all parameters zero].
     #[arg(long, value_name = "FILE")]
     pub init: Option<PathBuf>,
-    /// Policy class (ignored with --init, which brings its own; reinforce uses the
-    /// stochastic class that fits the actions).
-    #[arg(long, default_value = "linear", value_parser = policy_kind())]
-    pub policy_kind: PolicyKind,
-    /// mlp: widths of the hidden tanh layers, e.g. 32,32.
-    #[arg(long, value_name = "WIDTHS", value_delimiter = ',')]
-    pub hidden: Vec<usize>,
     #[command(flatten)]
-    pub bias: BiasArgs,
+    pub policy: PolicyArgs,
     /// Held-out scenarios for the final report (from the same seed, disjoint).
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count, allow_negative_numbers = true)]
     pub heldout_scenarios: usize,
@@ -349,14 +357,8 @@ pub struct CompareArgs {
     pub optimizers: Vec<OptimizerName>,
     #[command(flatten)]
     pub search: SearchArgs,
-    /// Policy class.
-    #[arg(long, default_value = "linear", value_parser = policy_kind())]
-    pub policy_kind: PolicyKind,
-    /// mlp: widths of the hidden tanh layers, e.g. 32,32.
-    #[arg(long, value_name = "WIDTHS", value_delimiter = ',')]
-    pub hidden: Vec<usize>,
     #[command(flatten)]
-    pub bias: BiasArgs,
+    pub policy: PolicyArgs,
     /// Held-out scenarios for the report.
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count)]
     pub heldout_scenarios: usize,

@@ -4,12 +4,19 @@
 use anyhow::{Context, Result};
 use pegasus_core::{PolicyKind, ScenarioSet, Split};
 use pegasus_farm::WorkerOptions;
-use pegasus_session::{BackendKind, BenchConfig, TrainConfig};
+use pegasus_session::{BackendKind, BenchConfig, PolicyChoice, TrainConfig};
 
 use crate::args::{
     BenchArgs, CompareArgs, EnvArgs, EvalArgs, LandscapeArgs, LqgOptimumArgs, TrainArgs, WorkerArgs,
 };
 use crate::config;
+
+/// A linear policy with the environment's offset: where a policy file is optional.
+const LINEAR: PolicyChoice<'static> = PolicyChoice::Class {
+    kind: PolicyKind::Linear,
+    bias: None,
+    hidden: &[],
+};
 
 /// Prints `report` as JSON or for people.
 fn show<T: serde::Serialize + std::fmt::Display>(report: &T, as_json: bool) -> Result<()> {
@@ -34,13 +41,7 @@ pub fn sim_step(args: &EnvArgs) -> Result<()> {
 }
 
 pub fn eval(args: &EvalArgs) -> Result<()> {
-    let (spec, theta) = config::objective(
-        &args.objective,
-        Some(&args.policy),
-        PolicyKind::Linear,
-        None,
-        &[],
-    )?;
+    let (spec, theta) = config::objective(&args.objective, Some(&args.policy), LINEAR)?;
     let split = Split::heldout_if(args.heldout);
     let scenarios = ScenarioSet {
         split,
@@ -54,14 +55,8 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
 }
 
 pub fn train(args: &TrainArgs) -> Result<()> {
-    let bias = args.bias.choice();
-    let (spec, start) = config::objective(
-        &args.objective,
-        args.init.as_deref(),
-        args.policy_kind,
-        bias,
-        &args.hidden,
-    )?;
+    let class = args.policy.choice();
+    let (spec, start) = config::objective(&args.objective, args.init.as_deref(), class)?;
     let summary = pegasus_session::train(&TrainConfig {
         spec,
         backend: config::backend(&args.objective)?,
@@ -79,8 +74,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
 }
 
 pub fn compare(args: &CompareArgs) -> Result<()> {
-    let bias = args.bias.choice();
-    let (spec, _) = config::objective(&args.objective, None, args.policy_kind, bias, &args.hidden)?;
+    let (spec, _) = config::objective(&args.objective, None, args.policy.choice())?;
     let comparison = pegasus_session::compare(
         &spec,
         &config::backend(&args.objective)?,
@@ -94,13 +88,7 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
 
 pub fn landscape(args: &LandscapeArgs) -> Result<()> {
     let objective = &args.objective;
-    let (spec, center) = config::objective(
-        objective,
-        args.from.as_deref(),
-        PolicyKind::Linear,
-        None,
-        &[],
-    )?;
+    let (spec, center) = config::objective(objective, args.from.as_deref(), LINEAR)?;
     let backend = config::backend(objective)?;
     let direction = args.direction.as_deref();
     let (points, span) = (args.points, args.span);
@@ -117,12 +105,11 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         args.scenarios,
         args.candidates,
     )?;
-    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let report = pegasus_session::bench(&BenchConfig {
         spec,
         thetas,
         farm_workers: args.farm_workers.clone(),
-        threads: args.threads.unwrap_or(threads),
+        threads: args.threads,
         repeats: args.repeats,
         round_trips: args.round_trips,
         farm: pegasus_session::FarmSettings::new(std::env::current_exe()?),
@@ -132,19 +119,8 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
 }
 
 pub fn lqg_optimum(args: &LqgOptimumArgs) -> Result<()> {
-    let (config, source) = match &args.env_config {
-        Some(path) => (
-            Some(pegasus_session::read_json(path, "environment config")?),
-            format!("--env-config {}", path.display()),
-        ),
-        None => (None, "the default system".to_string()),
-    };
-    let policy = match &args.policy {
-        Some(path) => Some((path.as_path(), pegasus_session::read_policy_file(path)?)),
-        None => None,
-    };
-    let report = pegasus_session::lqg_optimum(config.as_ref(), &source, policy)?;
-    show(&report, args.json)
+    let (config, policy) = (args.env_config.as_deref(), args.policy.as_deref());
+    show(&pegasus_session::lqg_optimum(config, policy)?, args.json)
 }
 
 pub fn worker(args: &WorkerArgs) -> Result<()> {

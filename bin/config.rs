@@ -5,22 +5,18 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use pegasus_core::{Environment, PolicyKind, TaskSpec};
-use pegasus_session::{
-    BackendKind, BackendSpec, FarmSettings, Hyperparameters, ObjectiveChoice, PolicyChoice,
-};
+use pegasus_core::{Environment, TaskSpec};
+use pegasus_session::{BackendSpec, FarmSettings, Hyperparameters, ObjectiveChoice, PolicyChoice};
 
 use crate::args::{Command, EnvArgs, FarmArgs, ObjectiveArgs, SearchArgs};
 
 /// The JSON of `--env-config`, if given, and how to name it in messages.
 fn env_config(args: &EnvArgs) -> Result<(Option<serde_json::Value>, String)> {
-    Ok(match &args.env_config {
-        Some(path) => (
-            Some(pegasus_session::read_json(path, "environment config")?),
-            format!("--env-config {}", path.display()),
-        ),
-        None => (None, format!("--env {}", args.env)),
-    })
+    let otherwise = format!("--env {}", args.env);
+    Ok(pegasus_session::read_env_config(
+        args.env_config.as_deref(),
+        otherwise,
+    )?)
 }
 
 /// The environment of `--env` with `--env-config` over its defaults.
@@ -30,17 +26,13 @@ pub fn environment(args: &EnvArgs) -> Result<Arc<dyn Environment>> {
 }
 
 /// The spec of the flags and a starting θ: the policy of a file (its class and θ),
-/// or `kind` with `bias` (the environment's default if `None`) and `hidden` layers
-/// from θ = 0 (an mlp from seeded hidden weights).
+/// or of `class` (θ = 0, an mlp's hidden weights seeded).
 pub fn objective(
     args: &ObjectiveArgs,
     file: Option<&Path>,
-    kind: PolicyKind,
-    bias: Option<bool>,
-    hidden: &[usize],
+    class: PolicyChoice<'_>,
 ) -> Result<(TaskSpec, Vec<f64>)> {
     let (env_config, source) = env_config(&args.env)?;
-    let class = PolicyChoice::Class { kind, bias, hidden };
     let policy = file.map_or(class, PolicyChoice::File);
     Ok(pegasus_session::build_spec(&ObjectiveChoice {
         env: &args.env.env,
@@ -65,23 +57,17 @@ pub fn farm_settings(args: &FarmArgs) -> Result<FarmSettings> {
     )?)
 }
 
-/// The backend of `--backend`, `--workers` and `--noise-memory`.
+/// The backend of `--backend`, `--local`, `--workers` and `--noise-memory`.
 pub fn backend(args: &ObjectiveArgs) -> Result<BackendSpec> {
-    let noise_memory = args
-        .noise_memory
-        .checked_mul(1 << 20)
-        .context("--noise-memory is too large")?;
-    Ok(BackendSpec {
-        kind: args.backend,
-        local: match (args.backend, args.local) {
-            (BackendKind::Mpi, local) => local.unwrap_or(BackendKind::Inproc),
-            (_, None) => BackendKind::Inproc,
-            (_, Some(_)) => anyhow::bail!("--local applies to --backend mpi only"),
-        },
-        workers: args.workers,
-        noise_memory,
-        farm: farm_settings(&args.farm)?,
-    })
+    let farm = farm_settings(&args.farm)?;
+    let (kind, local, workers) = (args.backend, args.local, args.workers);
+    Ok(BackendSpec::of_flags(
+        kind,
+        local,
+        workers,
+        args.noise_memory,
+        farm,
+    )?)
 }
 
 /// The optimizers' hyperparameters of the flags.

@@ -73,58 +73,47 @@ fn clap_line(err: &clap::Error) -> String {
     let words: Vec<&str> = (usage.unwrap_or("").split_whitespace().skip(2))
         .take_while(|w| !w.starts_with(['-', '<', '[']))
         .collect();
-    if matches!(
-        err.kind(),
-        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand
-    ) {
-        // `pegasus` or `pegasus sim` alone: name the commands there are.
-        let mut command = <Cli as clap::CommandFactory>::command();
-        for word in &words {
-            command = command.find_subcommand(word).cloned().unwrap_or(command);
+    match err.kind() {
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand | ErrorKind::MissingSubcommand => {
+            // `pegasus` or `pegasus sim` alone: name the commands there are.
+            let root = <Cli as clap::CommandFactory>::command();
+            let command =
+                (words.iter()).fold(root, |c, w| c.find_subcommand(w).cloned().unwrap_or(c));
+            let names: Vec<&str> = (command.get_subcommands())
+                .filter(|c| !c.is_hide_set())
+                .map(|c| c.get_name())
+                .collect();
+            let name = std::iter::once("pegasus").chain(words.iter().copied());
+            let name = name.collect::<Vec<_>>().join(" ");
+            let names = names.join(", ");
+            format!("error: {name} needs a command: {names} (see {name} --help)")
         }
-        let names: Vec<&str> = command
-            .get_subcommands()
-            .filter(|c| !c.is_hide_set())
-            .map(|c| c.get_name())
-            .collect();
-        let name = std::iter::once("pegasus")
-            .chain(words.iter().copied())
-            .collect::<Vec<_>>()
-            .join(" ");
-        return format!(
-            "error: {name} needs a command: {} (see {name} --help)",
-            names.join(", ")
-        );
-    }
-    if err.kind() == ErrorKind::MissingRequiredArgument {
-        let mut missing = strings(ContextKind::InvalidArg);
-        let last = missing.pop().unwrap_or_default();
-        let all = [missing.join(", "), last]
+        ErrorKind::MissingRequiredArgument => {
+            let missing = match strings(ContextKind::InvalidArg).split_last() {
+                Some((last, [])) => last.clone(),
+                Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+                None => String::new(),
+            };
+            format!("error: {} needs {missing}", words.join(" "))
+        }
+        _ => {
+            let suggested: Vec<String> = [
+                ContextKind::SuggestedArg,
+                ContextKind::SuggestedSubcommand,
+                ContextKind::SuggestedValue,
+            ]
             .into_iter()
-            .filter(|s| !s.is_empty());
-        return format!(
-            "error: {} needs {}",
-            words.join(" "),
-            all.collect::<Vec<_>>().join(" and ")
-        );
-    }
-    let suggested = [
-        ContextKind::SuggestedArg,
-        ContextKind::SuggestedSubcommand,
-        ContextKind::SuggestedValue,
-    ];
-    let suggested: Vec<String> = suggested
-        .into_iter()
-        .flat_map(strings)
-        .map(|v| format!("'{v}'"))
-        .collect();
-    let valid = strings(ContextKind::ValidValue);
-    match (
-        suggested.is_empty(),
-        valid.is_empty() || first.contains("possible values"),
-    ) {
-        (false, _) => format!("{first}; did you mean {}?", suggested.join(", ")),
-        (true, false) => format!("{first}; possible values: {}", valid.join(", ")),
-        (true, true) => first.to_string(),
+            .flat_map(strings)
+            .map(|v| format!("'{v}'"))
+            .collect();
+            let valid = strings(ContextKind::ValidValue);
+            if !suggested.is_empty() {
+                format!("{first}; did you mean {}?", suggested.join(", "))
+            } else if valid.is_empty() || first.contains("possible values") {
+                first.to_string()
+            } else {
+                format!("{first}; possible values: {}", valid.join(", "))
+            }
+        }
     }
 }

@@ -21,8 +21,8 @@ pub struct BenchConfig {
     pub thetas: Vec<f64>,
     /// Farm worker counts to measure.
     pub farm_workers: Vec<usize>,
-    /// The in-process thread count to compare with.
-    pub threads: usize,
+    /// The in-process thread count to compare with [default: the cores there are].
+    pub threads: Option<usize>,
     /// Timed batches per backend.
     pub repeats: usize,
     /// Round trips timed for the empty-batch figure.
@@ -181,10 +181,12 @@ fn backend(kind: BackendKind, workers: usize, farm: &FarmSettings) -> BackendSpe
 /// that drift of the machine's speed hits all of them alike), after a warm-up batch
 /// each; refuses to report if any backend's values differ from serial's.
 pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let threads = config.threads.unwrap_or(cores);
     for (flag, count, most) in [
         ("--repeats", config.repeats, 100_000),
         ("--round-trips", config.round_trips, 10_000_000),
-        ("--threads", config.threads, 4096),
+        ("--threads", threads, 4096),
     ] {
         if count > most {
             return Err(SessionError::setting(
@@ -204,7 +206,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
     let scenarios = spec.scenarios;
     let mut specs = vec![
         backend(BackendKind::Inproc, 1, &config.farm),
-        backend(BackendKind::Inproc, config.threads, &config.farm),
+        backend(BackendKind::Inproc, threads, &config.farm),
     ];
     specs.extend(
         config

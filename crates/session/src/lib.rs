@@ -76,7 +76,7 @@ pub use listing::{EnvironmentRow, environments};
 pub use lqg::{LqgReport, lqg_optimum};
 pub use objective::{
     BackendKind, BackendSpec, FarmSettings, build_evaluator, policy_for_env, policy_from_file,
-    read_json, read_policy_file,
+    read_env_config, read_json, read_policy_file,
 };
 pub use optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 pub use pegasus_core::{Evaluator, TaskSpec};

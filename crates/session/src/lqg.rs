@@ -32,22 +32,23 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     m.row_iter().map(|r| r.iter().copied().collect()).collect()
 }
 
-/// Solves the system of `config` (the double integrator by default; `config_source`
-/// names it in errors), with the exact cost of `policy`'s gain (the file's path names
-/// it in errors).
+/// Solves the system of the `env_config` file (the double integrator by default),
+/// with the exact cost of the gain of the `policy` file; errors name the file.
 pub fn lqg_optimum(
-    config: Option<&serde_json::Value>,
-    config_source: &str,
-    policy: Option<(&std::path::Path, PolicyFile)>,
+    env_config: Option<&std::path::Path>,
+    policy: Option<&std::path::Path>,
 ) -> Result<LqgReport, SessionError> {
-    let lqg = pegasus_envs::lqg(config).map_err(|source| SessionError::EnvConfig {
-        source_name: config_source.to_string(),
-        source,
-    })?;
+    let (config, source) = crate::read_env_config(env_config, "the default system".into())?;
+    let lqg =
+        pegasus_envs::lqg(config.as_ref()).map_err(|source_error| SessionError::EnvConfig {
+            source_name: source,
+            source: source_error,
+        })?;
     let optimum = lqg.optimum();
     let cost = match policy {
         None => None,
-        Some((path, file)) => {
+        Some(path) => {
+            let file = crate::read_policy_file(path)?;
             if let Some(env) = file.env.as_deref().filter(|env| *env != "lqg") {
                 return Err(SessionError::Policy {
                     path: path.to_path_buf(),

@@ -120,6 +120,39 @@ pub struct BackendSpec {
     pub farm: FarmSettings,
 }
 
+impl BackendSpec {
+    /// The backend of the command line's choices: `local` only with `mpi` (inproc
+    /// unless given), the noise memory in MiB.
+    pub fn of_flags(
+        kind: BackendKind,
+        local: Option<BackendKind>,
+        workers: usize,
+        noise_memory_mib: usize,
+        farm: FarmSettings,
+    ) -> Result<BackendSpec, SessionError> {
+        let noise_memory = noise_memory_mib
+            .checked_mul(1 << 20)
+            .ok_or_else(|| SessionError::setting("--noise-memory", "is too large"))?;
+        let local = match (kind, local) {
+            (BackendKind::Mpi, local) => local.unwrap_or(BackendKind::Inproc),
+            (_, None) => BackendKind::Inproc,
+            (_, Some(_)) => {
+                return Err(SessionError::setting(
+                    "--local",
+                    "applies to --backend mpi only",
+                ));
+            }
+        };
+        Ok(BackendSpec {
+            kind,
+            local,
+            workers,
+            noise_memory,
+            farm,
+        })
+    }
+}
+
 /// The evaluator of `backend` for the task of `spec` (built here once, through the
 /// environment registry, as every worker builds it).
 pub fn build_evaluator(
@@ -159,6 +192,21 @@ pub fn build_evaluator(
         BackendKind::Mpi => open_ranks(spec, backend)?,
     };
     Ok(Box::new(crate::limits::Guarded(evaluator)))
+}
+
+/// The environment config of `--env-config FILE` (if given) and how messages name
+/// it: the file, or `otherwise` (`--env cartpole`, `the default system`).
+pub fn read_env_config(
+    path: Option<&Path>,
+    otherwise: String,
+) -> Result<(Option<serde_json::Value>, String), SessionError> {
+    Ok(match path {
+        Some(path) => (
+            Some(read_json(path, "environment config")?),
+            format!("--env-config {}", path.display()),
+        ),
+        None => (None, otherwise),
+    })
 }
 
 /// Reads and parses a JSON file, naming it in every error.
