@@ -316,6 +316,8 @@ impl PolicyClass {
         action: &mut [f64],
     ) {
         self.outputs(theta, observation, z);
+        // An mlp keeps its hidden layers after the outputs: the action sees `z` only.
+        let z = &z[..self.output_dim];
         match (self.kind, &self.actions) {
             (PolicyKind::Linear | PolicyKind::Mlp, ActionSpace::Discrete(2)) => {
                 action[0] = if z[0] > 0.0 { 1.0 } else { 0.0 };
@@ -848,6 +850,20 @@ mod tests {
         assert_ne!(start, mlp.initial_params(4, &[1.0, 1.0]));
         assert!(start[..4].iter().all(|w| *w != 0.0 && w.abs() <= 1.0));
         assert!(start[4..].iter().all(|w| *w == 0.0));
+    }
+
+    #[test]
+    fn an_mlp_on_three_actions_chooses_among_its_outputs_not_its_hidden_layer() {
+        let mlp = PolicyClass::new(PolicyKind::Mlp, 1, ActionSpace::Discrete(3), false)
+            .and_then(|c| c.with_hidden(&[4]))
+            .unwrap();
+        // Hidden units tanh(1), output layer zero: every output is 0, so action 0.
+        let mut theta = vec![0.0; mlp.param_count()];
+        theta[..4].fill(1.0);
+        let mut z = vec![0.0; mlp.scratch_len()];
+        let mut a = [0.0];
+        mlp.act(&theta, &[1.0], &[], &mut z, &mut a);
+        assert_eq!(a[0], 0.0);
     }
 
     #[test]

@@ -83,12 +83,15 @@ pub struct CmaConstants {
 }
 
 impl CmaConstants {
+    /// Hansen's default population for dimension `n`: `4 + ⌊3 ln n⌋`.
+    pub fn default_lambda(n: usize) -> usize {
+        4 + (3.0 * (n as f64).ln()).floor() as usize
+    }
+
     /// The defaults for dimension `n` and population `lambda`.
     pub fn new(n: usize, lambda: Option<usize>) -> CmaConstants {
         let nf = n as f64;
-        let lambda = lambda
-            .unwrap_or(4 + (3.0 * nf.ln()).floor() as usize)
-            .max(2);
+        let lambda = lambda.unwrap_or(CmaConstants::default_lambda(n)).max(2);
         let mu = lambda / 2;
         let raw: Vec<f64> = (1..=mu)
             .map(|i| ((lambda as f64 + 1.0) / 2.0).ln() - (i as f64).ln())
@@ -117,6 +120,10 @@ impl CmaConstants {
         }
     }
 }
+
+/// The most restarts a state may claim: λ·2⁴⁰ is past every population bound, so
+/// `restart` stops long before, and a loaded state beyond it is refused.
+const MAX_DOUBLINGS: usize = 40;
 
 /// CMA-ES maximization; see the module documentation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -181,47 +188,45 @@ impl CmaEs {
         }
     }
 
-    /// The population of the current search: the configured one, doubled per restart.
-    fn population(&self) -> Option<usize> {
-        let base = CmaConstants::new(self.start.len().max(1), self.config.population).lambda;
-        match self.restarts_done {
+    /// The population of the search after `restarts` restarts: the configured one,
+    /// doubled per restart.
+    fn population_after(&self, restarts: usize) -> Option<usize> {
+        let n = self.start.len().max(1);
+        let base =
+            || (self.config.population).map_or(CmaConstants::default_lambda(n), |p| p.max(2));
+        match restarts {
             0 => self.config.population,
-            r => Some(base << r.min(40)),
+            r => Some(base() << r.min(MAX_DOUBLINGS)),
         }
     }
 
-    /// After a stop: a fresh search with twice the population, if restarts remain and
-    /// the population stays within bounds.
+    /// After a stop: a fresh search from the start with twice the population (the one
+    /// `new` builds, its generation count at 0), if restarts remain and the population
+    /// stays within bounds. The sampling stream goes on.
     fn restart(&mut self) {
         let Some(reason) = self.converged.clone() else {
             return;
         };
+        let restarts_done = self.restarts_done + 1;
+        let next = self.population_after(restarts_done).unwrap_or(0);
         let n = self.start.len();
-        let next = CmaConstants::new(n.max(1), self.config.population).lambda
-            << (self.restarts_done + 1).min(40);
         if self.restarts_done >= self.config.restarts
             || next > MAX_POPULATION
             || next as u128 * n as u128 > crate::MAX_BATCH_NUMBERS as u128
         {
             return;
         }
-        self.restarts_done += 1;
-        let identity = to_rows(&DMatrix::identity(n, n));
-        self.constants = CmaConstants::new(n.max(1), Some(next));
-        self.mean = self.start.clone();
-        self.sigma = self.config.sigma;
-        self.covariance = identity.clone();
-        self.basis = identity;
-        self.scales = vec![1.0; n];
-        self.p_sigma = vec![0.0; n];
-        self.p_c = vec![0.0; n];
-        self.recent_best.clear();
-        self.pending.clear();
-        self.converged = None;
-        self.note = format!(
-            "{reason}; IPOP restart {} with λ = {next}",
-            self.restarts_done
-        );
+        let config = CmaEsConfig {
+            population: Some(next),
+            ..self.config.clone()
+        };
+        *self = CmaEs {
+            config: self.config.clone(),
+            random: self.random.clone(),
+            restarts_done,
+            note: format!("{reason}; IPOP restart {restarts_done} with λ = {next}"),
+            ..CmaEs::new(self.start.clone(), config)
+        };
     }
 
     /// `B D z`.
@@ -473,7 +478,7 @@ impl CmaEs {
             return check.out_of_range("constants.mu", 0, "at least 1");
         }
         check.not_above("constants.mu", k.mu, "constants.lambda", k.lambda)?;
-        let expected = CmaConstants::new(n.max(1), self.population());
+        let expected = CmaConstants::new(n.max(1), self.population_after(self.restarts_done));
         let because = || {
             format!(
                 "n = {n}, `config.population` {:?} and {} restarts give",
