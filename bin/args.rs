@@ -324,7 +324,8 @@ pub struct TrainArgs {
     /// for reinforce.
     #[arg(long, value_name = "N", default_value_t = 2000, value_parser = positive_count, allow_negative_numbers = true)]
     pub budget: usize,
-    /// Policy file to start from [default: all parameters zero].
+    /// Policy file to start from [default: all parameters zero; an mlp's hidden
+    /// weights drawn from --seed].
     #[arg(long, value_name = "FILE")]
     pub init: Option<PathBuf>,
     #[command(flatten)]

@@ -74,9 +74,10 @@ pub fn train(args: &TrainArgs) -> Result<()> {
 }
 
 pub fn compare(args: &CompareArgs) -> Result<()> {
-    let (spec, _) = config::objective(&args.objective, None, args.policy.choice())?;
+    let (spec, start) = config::objective(&args.objective, None, args.policy.choice())?;
     let comparison = pegasus_session::compare(
         &spec,
+        &start,
         &config::backend(&args.objective)?,
         &args.optimizers,
         &config::hyperparameters(&args.search),

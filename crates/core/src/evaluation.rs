@@ -8,7 +8,7 @@ use crate::scenario::ScenarioSet;
 use crate::statistics::ObservationStatistics;
 use crate::task::Task;
 
-/// What a backend computes for every scenario: the rows of a [`ScenarioTable`].
+/// What a backend computes for every scenario, reduced over scenarios per candidate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Quantity {
     /// Each candidate's payoff: K rows, by [`Task::payoffs`].

@@ -501,17 +501,6 @@ impl PolicyClass {
 
     /// θ from a policy file, checking the file against this class.
     pub fn params_from_file(&self, file: &PolicyFile) -> Result<Vec<f64>, PolicyError> {
-        let check_len = |field: String, found: usize, expected: usize| {
-            if found == expected {
-                Ok(())
-            } else {
-                Err(PolicyError::WrongLength {
-                    field,
-                    found,
-                    expected,
-                })
-            }
-        };
         if self.kind == PolicyKind::Mlp {
             return self.mlp_params_from_file(file);
         }
@@ -562,19 +551,8 @@ impl PolicyClass {
     }
 
     fn mlp_params_from_file(&self, file: &PolicyFile) -> Result<Vec<f64>, PolicyError> {
-        let wrong = |field: String, found: usize, expected: usize| {
-            Err(PolicyError::WrongLength {
-                field,
-                found,
-                expected,
-            })
-        };
-        if file.input_dim != self.input_dim {
-            return wrong("input_dim".into(), file.input_dim, self.input_dim);
-        }
-        if file.output_dim != self.output_dim {
-            return wrong("output_dim".into(), file.output_dim, self.output_dim);
-        }
+        check_len("input_dim".into(), file.input_dim, self.input_dim)?;
+        check_len("output_dim".into(), file.output_dim, self.output_dim)?;
         if !file.weights.is_empty() || file.bias.is_some() || file.log_std.is_some() {
             return Err(PolicyError::Layers(
                 "an mlp policy file keeps its weights in `layers`, not `weights` or `bias`".into(),
@@ -585,24 +563,16 @@ impl PolicyClass {
             field: "layers",
         })?;
         let widths = self.widths();
-        if layers.len() != widths.len() - 1 {
-            return wrong("layers".into(), layers.len(), widths.len() - 1);
-        }
+        check_len("layers".into(), layers.len(), widths.len() - 1)?;
         let mut theta = Vec::with_capacity(self.param_count());
         for (l, (layer, w)) in layers.iter().zip(widths.windows(2)).enumerate() {
-            if layer.weights.len() != w[1] {
-                return wrong(format!("layers[{l}].weights"), layer.weights.len(), w[1]);
-            }
+            check_len(format!("layers[{l}].weights"), layer.weights.len(), w[1])?;
             for (j, row) in layer.weights.iter().enumerate() {
                 let field = format!("layers[{l}].weights[{j}]");
-                if row.len() != w[0] {
-                    return wrong(field, row.len(), w[0]);
-                }
+                check_len(field.clone(), row.len(), w[0])?;
                 push_finite(&mut theta, &field, row)?;
             }
-            if layer.bias.len() != w[1] {
-                return wrong(format!("layers[{l}].bias"), layer.bias.len(), w[1]);
-            }
+            check_len(format!("layers[{l}].bias"), layer.bias.len(), w[1])?;
             push_finite(&mut theta, &format!("layers[{l}].bias"), &layer.bias)?;
         }
         Ok(theta)
@@ -706,6 +676,18 @@ pub struct LayerFile {
     pub weights: Vec<Vec<f64>>,
     /// Its offsets.
     pub bias: Vec<f64>,
+}
+
+/// `found` must be `expected`, else the field is named.
+fn check_len(field: String, found: usize, expected: usize) -> Result<(), PolicyError> {
+    if found == expected {
+        return Ok(());
+    }
+    Err(PolicyError::WrongLength {
+        field,
+        found,
+        expected,
+    })
 }
 
 fn push_finite(theta: &mut Vec<f64>, field: &str, values: &[f64]) -> Result<(), PolicyError> {

@@ -220,21 +220,27 @@ impl FiniteDifference {
                     .collect()
             })
             .unwrap_or_default();
-        let first = shrink as i32 * GRADIENT_TRIALS as i32;
-        for j in first..first + GRADIENT_TRIALS as i32 {
-            let length = self.radius * 2f64.powi(2 - j) * unit;
+        let first = shrink as usize * GRADIENT_TRIALS;
+        for j in first..first + GRADIENT_TRIALS {
+            let length = self.gradient_length(j) * unit;
             steps.push(gradient.iter().map(|g| length * g).collect());
         }
         steps
     }
 
+    /// The length of gradient trial `j` counted over the batches at one point:
+    /// `r·2^(2 − j)`, six to a batch.
+    fn gradient_length(&self, j: usize) -> f64 {
+        self.radius * 2f64.powi(2 - j.min(i32::MAX as usize / 2) as i32)
+    }
+
     /// Whether the next gradient batch after `shrink` would still resolve anything
     /// the gradient measured: its steps stay above a thousandth of the difference
-    /// step (and above what can move θ at all).
+    /// step (and above what can move θ at all). A radius below 2¹⁰²⁴ over a floor
+    /// above 10⁻¹³ stops this within 178 batches.
     fn can_shrink(&self, shrink: u32) -> bool {
-        let next = (shrink + 1) as i32 * GRADIENT_TRIALS as i32;
-        let floor = (SHORTEST_STEP).max(self.rel_step() * 1e-3) * norm(&self.x).max(1.0);
-        shrink < MAX_SHRINK && self.radius * 2f64.powi(2 - next) > floor
+        let next = self.gradient_length((shrink as usize + 1) * GRADIENT_TRIALS);
+        next > SHORTEST_STEP.max(self.rel_step() * 1e-3) * norm(&self.x).max(1.0)
     }
 
     /// The BFGS update of the inverse Hessian of −V̂ from the step `s` and the change
@@ -280,8 +286,7 @@ impl FiniteDifference {
     /// The best of the gradient batch's points (laid out as
     /// [`FiniteDifference::gradient_points`] lays them out, after the centre), kept
     /// as the best point seen if it is, and returned if it beats `fx`.
-    fn best_difference(&mut self, values: &[f64], fx: f64) -> Option<(Vec<f64>, f64)> {
-        let h = self.difference_steps();
+    fn best_difference(&mut self, values: &[f64], h: &[f64], fx: f64) -> Option<(Vec<f64>, f64)> {
         let central = self.config.scheme == Scheme::Central;
         let best = values
             .iter()
@@ -387,7 +392,7 @@ impl FiniteDifference {
                 }
             })
             .collect();
-        let probe = self.best_difference(rest, fx);
+        let probe = self.best_difference(rest, &h, fx);
         let size = norm(&gradient);
         if size == 0.0 || !size.is_finite() || !fx.is_finite() {
             let what = match (fx.is_finite(), size == 0.0) {
@@ -495,10 +500,8 @@ impl FiniteDifference {
                 shrink: shrink + 1,
                 probe: None,
             };
-            self.note = format!("no trial improved; shorter steps from {:.1e}", {
-                let next = (shrink + 1) as i32 * GRADIENT_TRIALS as i32;
-                self.radius * 2f64.powi(2 - next)
-            });
+            let next = self.gradient_length((shrink as usize + 1) * GRADIENT_TRIALS);
+            self.note = format!("no trial improved; shorter steps from {next:.1e}");
         } else {
             self.next_rung("no step along the gradient improves");
         }
@@ -629,7 +632,8 @@ impl FiniteDifference {
     }
 }
 
-/// The most line-search batches in a row at one point: beyond it every length is 0.
+/// The most line-search batches in a row at one point a loaded state may claim
+/// (`can_shrink` stops before 178).
 const MAX_SHRINK: u32 = 200;
 
 impl Optimizer for FiniteDifference {

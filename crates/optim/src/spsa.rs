@@ -182,25 +182,26 @@ impl Optimizer for Spsa {
             .collect();
         let largest = gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
         let config = &self.config;
-        if self.gain.is_none() {
-            if largest > 0.0 && largest.is_finite() {
-                self.calibration.push(largest);
+        let a = match self.gain {
+            Some(a) => a,
+            None => {
+                if largest > 0.0 && largest.is_finite() {
+                    self.calibration.push(largest);
+                }
+                if self.calibration.len() < CALIBRATION {
+                    self.note = format!(
+                        "calibrating the gain: {} of {CALIBRATION} estimates",
+                        self.calibration.len()
+                    );
+                    return;
+                }
+                let smallest = std::mem::take(&mut self.calibration)
+                    .into_iter()
+                    .fold(f64::INFINITY, f64::min);
+                let a =
+                    config.initial_step * (config.stability + 1.0).powf(config.alpha) / smallest;
+                *self.gain.insert(a)
             }
-            if self.calibration.len() < CALIBRATION {
-                self.note = format!(
-                    "calibrating the gain: {} of {CALIBRATION} estimates",
-                    self.calibration.len()
-                );
-                return;
-            }
-            let smallest = std::mem::take(&mut self.calibration)
-                .into_iter()
-                .fold(f64::INFINITY, f64::min);
-            self.gain =
-                Some(config.initial_step * (config.stability + 1.0).powf(config.alpha) / smallest);
-        }
-        let Some(a) = self.gain else {
-            return;
         };
         if !largest.is_finite() {
             self.note = "the difference overflowed; no step".into();

@@ -130,11 +130,13 @@ fn rollouts_too_few(e: SessionError, which: OptimizerName, rollouts: usize) -> S
     }
 }
 
-/// Runs each of `optimizers` from a zero θ with `rollouts` rollouts (PEGASUS ones:
+/// Runs each of `optimizers` from `start` with `rollouts` rollouts (PEGASUS ones:
 /// `rollouts / m` evaluations), and reports each on `heldout_scenarios` held-out
 /// scenarios.
+#[allow(clippy::too_many_arguments)]
 pub fn compare(
     spec: &TaskSpec,
+    start: &[f64],
     backend: &BackendSpec,
     optimizers: &[OptimizerName],
     settings: &Hyperparameters,
@@ -153,23 +155,19 @@ pub fn compare(
     crate::spec::check_scenario_count("--heldout-scenarios", heldout.count)?;
     let mut evaluator = build_evaluator(spec, backend)?;
     let class = evaluator.task().policy().clone();
-    let start = class.initial_params(
-        training.seed,
-        &evaluator.task().simulator().observation_scale(),
-    );
     let scaling = Scaling::for_run(settings, &class, evaluator.task().simulator());
     let mut rows = Vec::with_capacity(optimizers.len());
     for &which in optimizers {
         let started = Instant::now();
         let trained = if which == OptimizerName::Reinforce {
-            reinforce(spec, &start, settings, rollouts, training.seed, None)
+            reinforce(spec, start, settings, rollouts, training.seed, None)
                 .map_err(|e| rollouts_too_few(e, which, rollouts))?
         } else {
             let budget = rollouts / m;
             let optimizer = build_optimizer(
                 which,
                 settings,
-                start.clone(),
+                start.to_vec(),
                 &class,
                 budget,
                 training.seed,

@@ -41,11 +41,6 @@ impl Scaling {
         }
     }
 
-    /// The factors D, empty for the identity.
-    pub fn factors(&self) -> &[f64] {
-        &self.factors
-    }
-
     /// θ of `u` (one point, or a flat batch of points).
     pub fn to_theta(&self, u: &[f64]) -> Vec<f64> {
         self.apply(u, |x, d| x * d)
