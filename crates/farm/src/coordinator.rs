@@ -114,6 +114,8 @@ pub struct Farm {
     next_request: u64,
     stats: FarmStats,
     last_node_poll: Instant,
+    /// When a batch last looked for dead or silent workers.
+    last_reap: Instant,
     /// The task spec's JSON bytes, sent to every worker that joins.
     spec: Vec<u8>,
     // iceoryx2 ports, then the services and node, then the namespace: fields drop in
@@ -228,6 +230,7 @@ impl Farm {
             next_request: 0,
             stats: FarmStats::default(),
             last_node_poll: Instant::now(),
+            last_reap: Instant::now(),
             spec,
             task_publisher,
             requests,
@@ -607,14 +610,20 @@ impl Farm {
                     queues.add_worker();
                 }
             }
-            let busy: Vec<u32> = (0..slots.len())
-                .filter(|&w| queues.remaining(w) > 0)
-                .map(|w| slots[w])
-                .collect();
-            for slot in self.reap(&busy)? {
-                if let Some(w) = slots.iter().position(|&s| s == slot) {
-                    orphaned.extend(queues.take_all(w));
-                    slots[w] = u32::MAX;
+            // A batch brings ~8 results per worker: looking for dead workers (a
+            // waitpid each) after every one would cost O(W²) a batch; once a tick
+            // finds a death just as soon as the loop would block for one.
+            if self.last_reap.elapsed() >= TICK {
+                self.last_reap = Instant::now();
+                let busy: Vec<u32> = (0..slots.len())
+                    .filter(|&w| queues.remaining(w) > 0)
+                    .map(|w| slots[w])
+                    .collect();
+                for slot in self.reap(&busy)? {
+                    if let Some(w) = slots.iter().position(|&s| s == slot) {
+                        orphaned.extend(queues.take_all(w));
+                        slots[w] = u32::MAX;
+                    }
                 }
             }
             let live: Vec<usize> = (0..slots.len()).filter(|&w| slots[w] != u32::MAX).collect();
