@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 use pegasus_core::PolicyKind;
+use pegasus_optim::RestartScheme;
 use pegasus_session::{BackendKind, FarmSettings, Hyperparameters, OptimizerName, PolicyChoice};
 
 /// PEGASUS policy search: fix the simulator's random numbers in advance, then optimize
@@ -192,6 +193,13 @@ fn optimizer_name() -> impl TypedValueParser<Value = OptimizerName> {
     })
 }
 
+fn restart_scheme() -> impl TypedValueParser<Value = RestartScheme> {
+    one_of(["bipop", "ipop"], |name| match name {
+        "ipop" => Some(RestartScheme::Ipop),
+        _ => Some(RestartScheme::Bipop),
+    })
+}
+
 fn policy_kind() -> impl TypedValueParser<Value = PolicyKind> {
     one_of(PolicyKind::ALL.map(PolicyKind::name), |name| {
         PolicyKind::ALL.into_iter().find(|k| k.name() == name)
@@ -241,10 +249,14 @@ pub struct SearchArgs {
     /// cmaes: population λ [default: 4 + ⌊3 ln n⌋].
     #[arg(long, value_name = "LAMBDA")]
     pub cmaes_population: Option<usize>,
-    /// cmaes: IPOP restarts after a stop, each from the start with twice the
-    /// population (Auger & Hansen 2005).
+    /// cmaes: restarts from the start after a stop, each of the large ones with twice
+    /// the population (BIPOP's small, local ones between them do not count).
     #[arg(long, value_name = "N", default_value_t = DEFAULTS.cmaes_restarts)]
     pub cmaes_restarts: usize,
+    /// cmaes: bipop (Hansen 2009: large and small restarts, budgets balanced) or ipop
+    /// (Auger & Hansen 2005: every restart twice the population).
+    #[arg(long, value_name = "SCHEME", default_value = "bipop", value_parser = restart_scheme())]
+    pub cmaes_restart_scheme: RestartScheme,
     /// ars: step size α [default: half of --step].
     #[arg(long, value_name = "ALPHA")]
     pub ars_step_size: Option<f64>,

@@ -288,31 +288,33 @@ fn rastrigin(x: &[f64]) -> f64 {
 }
 
 #[test]
-fn ipop_restarts_with_growing_populations_escape_rastrigin_local_optima() {
-    let cmaes = |restarts| {
+fn ipop_and_bipop_restarts_escape_rastrigin_local_optima() {
+    let cmaes = |restarts, restart_scheme| {
         AnyOptimizer::Cmaes(CmaEs::new(
             vec![3.0; 4],
             CmaEsConfig {
                 sigma: 2.0,
                 seed: 1,
                 restarts,
+                restart_scheme,
                 ..CmaEsConfig::default()
             },
         ))
     };
-    let plain = maximize(&mut cmaes(0), rastrigin, 4, 40_000);
-    let mut ipop = cmaes(6);
-    let restarted = maximize(&mut ipop, rastrigin, 4, 40_000);
+    let plain = maximize(&mut cmaes(0, RestartScheme::Ipop), rastrigin, 4, 40_000);
     assert!(
         plain.best_value < -0.5,
         "one search already found {}",
         plain.best_value
     );
-    assert!(
-        restarted.best_value > -1e-9,
-        "IPOP ends at {} after {} evaluations",
-        restarted.best_value,
-        restarted.evaluations
-    );
-    assert!(restarted.evaluations > plain.evaluations);
+    for scheme in [RestartScheme::Ipop, RestartScheme::Bipop] {
+        let restarted = maximize(&mut cmaes(9, scheme), rastrigin, 4, 40_000);
+        assert!(
+            restarted.best_value > -1e-9,
+            "{scheme:?} ends at {} after {} evaluations",
+            restarted.best_value,
+            restarted.evaluations
+        );
+        assert!(restarted.evaluations > plain.evaluations);
+    }
 }

@@ -13,11 +13,16 @@
 //! ill-conditioned (10¹⁴), or when the best values of the last `10 + 30n/λ`
 //! generations lie within `tol_fun` of each other.
 //!
-//! With `restarts` (IPOP-CMA-ES, Auger & Hansen, "A restart CMA evolution strategy
-//! with increasing population size", CEC 2005), a stop is followed by a fresh search
-//! from the start with σ₀ and twice the population, up to `restarts` times: larger
-//! populations see past local optima that a small one falls into. The run keeps the
-//! best point of every search.
+//! With `restarts`, a stop is followed by a fresh search from the start, up to
+//! `restarts` large ones, the run keeping the best point of every search:
+//! - **IPOP** (Auger & Hansen, "A restart CMA evolution strategy with increasing
+//!   population size", CEC 2005): each restart with σ₀ and twice the population;
+//!   larger populations see past local optima that a small one falls into.
+//! - **BIPOP** (Hansen, "Benchmarking a BI-population CMA-ES on the BBOB-2009
+//!   function testbed", GECCO 2009): restarts alternate between that large regime
+//!   and a small one, `λ = ⌊λ₀ (½ λ_large/λ₀)^(U²)⌋` and `σ = σ₀ 10^(−2U)` for a
+//!   uniform U, whichever has spent fewer evaluations so far (the first search counts
+//!   as large): a small, local search is cheap where a local optimum is the answer.
 
 use nalgebra::{Cholesky, DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
@@ -39,9 +44,24 @@ pub struct CmaEsConfig {
     pub tol_fun: f64,
     /// Seed of the sampling stream.
     pub seed: u64,
-    /// IPOP restarts after a stop, each with twice the population (default 0).
+    /// Large-population restarts after a stop (default 0); BIPOP's small restarts
+    /// in between come on top, as long as the budget lasts.
     #[serde(default)]
     pub restarts: usize,
+    /// How restarts choose their population and step (default BIPOP).
+    #[serde(default)]
+    pub restart_scheme: RestartScheme,
+}
+
+/// IPOP or BIPOP restarts; see the module documentation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RestartScheme {
+    /// Twice the population at every restart.
+    Ipop,
+    /// Large (IPOP) and small, random, local restarts, budgets balanced.
+    #[default]
+    Bipop,
 }
 
 impl Default for CmaEsConfig {
@@ -53,6 +73,7 @@ impl Default for CmaEsConfig {
             tol_fun: 1e-12,
             seed: 0,
             restarts: 0,
+            restart_scheme: RestartScheme::Bipop,
         }
     }
 }
@@ -146,9 +167,23 @@ pub struct CmaEs {
     pending: Vec<Vec<f64>>,
     #[serde(with = "crate::real::vec")]
     recent_best: Vec<f64>,
-    /// IPOP restarts made so far.
+    /// Restarts made so far, and how many of them in the large regime.
     #[serde(default)]
     restarts_done: usize,
+    #[serde(default)]
+    large_restarts: usize,
+    /// Evaluations spent in the large regime (the first search too) and the small one.
+    #[serde(default)]
+    spent_large: usize,
+    #[serde(default)]
+    spent_small: usize,
+    /// Whether the current search is a small-regime one.
+    #[serde(default)]
+    small: bool,
+    /// The population the current search was built with (`config.population` for the
+    /// first).
+    #[serde(default)]
+    population: Option<usize>,
     note: String,
     converged: Option<String>,
 }
@@ -182,49 +217,69 @@ impl CmaEs {
             pending: Vec::new(),
             recent_best: Vec::new(),
             restarts_done: 0,
+            large_restarts: 0,
+            spent_large: 0,
+            spent_small: 0,
+            small: false,
+            population: config.population,
             note: String::new(),
             converged: None,
             config,
         }
     }
 
-    /// The population of the search after `restarts` restarts: the configured one,
-    /// doubled per restart.
-    fn population_after(&self, restarts: usize) -> Option<usize> {
-        let n = self.start.len().max(1);
-        let base =
-            || (self.config.population).map_or(CmaConstants::default_lambda(n), |p| p.max(2));
-        match restarts {
-            0 => self.config.population,
-            r => Some(base() << r.min(MAX_DOUBLINGS)),
-        }
-    }
-
-    /// After a stop: a fresh search from the start with twice the population (the one
-    /// `new` builds, its generation count at 0), if restarts remain and the population
-    /// stays within bounds. The sampling stream goes on.
+    /// After a stop: a fresh search from the start (the one `new` builds, its
+    /// generation count at 0), large or small as the scheme chooses, if restarts
+    /// remain and the population stays within bounds. The sampling stream goes on.
     fn restart(&mut self) {
         let Some(reason) = self.converged.clone() else {
             return;
         };
-        let restarts_done = self.restarts_done + 1;
-        let next = self.population_after(restarts_done).unwrap_or(0);
         let n = self.start.len();
-        if self.restarts_done >= self.config.restarts
-            || next > MAX_POPULATION
-            || next as u128 * n as u128 > crate::MAX_BATCH_NUMBERS as u128
+        let base =
+            (self.config.population).map_or(CmaConstants::default_lambda(n.max(1)), |p| p.max(2));
+        let large = |doublings: usize| base << doublings.min(MAX_DOUBLINGS);
+        let small = self.config.restart_scheme == RestartScheme::Bipop
+            && self.spent_small < self.spent_large;
+        let (population, sigma, large_restarts) = if small {
+            let u = self.random.uniform();
+            let ratio = large(self.large_restarts) as f64 / base as f64 / 2.0;
+            let population = ((base as f64 * ratio.powf(u * u)).floor() as usize).max(2);
+            let sigma = self.config.sigma * 10f64.powf(-2.0 * u);
+            (population, sigma, self.large_restarts)
+        } else {
+            (
+                large(self.large_restarts + 1),
+                self.config.sigma,
+                self.large_restarts + 1,
+            )
+        };
+        if large_restarts > self.config.restarts
+            || large_restarts > MAX_DOUBLINGS
+            || population > MAX_POPULATION
+            || population as u128 * n as u128 > crate::MAX_BATCH_NUMBERS as u128
         {
             return;
         }
+        let restarts_done = self.restarts_done + 1;
         let config = CmaEsConfig {
-            population: Some(next),
+            population: Some(population),
+            sigma,
             ..self.config.clone()
         };
+        let regime = if small { "small" } else { "large" };
         *self = CmaEs {
             config: self.config.clone(),
             random: self.random.clone(),
             restarts_done,
-            note: format!("{reason}; IPOP restart {restarts_done} with λ = {next}"),
+            large_restarts,
+            spent_large: self.spent_large,
+            spent_small: self.spent_small,
+            small,
+            population: Some(population),
+            note: format!(
+                "{reason}; restart {restarts_done} ({regime}) with λ = {population}, σ = {sigma:.3e}"
+            ),
             ..CmaEs::new(self.start.clone(), config)
         };
     }
@@ -411,18 +466,39 @@ impl CmaEs {
         check.non_negative("config.tol_x", config.tol_x)?;
         check.non_negative("config.tol_fun", config.tol_fun)?;
         check.count("config.restarts", config.restarts)?;
+        check.count("restarts_done", self.restarts_done)?;
         check.not_above(
-            "restarts_done",
-            self.restarts_done,
+            "large_restarts",
+            self.large_restarts,
             "config.restarts",
             config.restarts,
         )?;
-        check.at_most(
+        check.not_above(
+            "large_restarts",
+            self.large_restarts,
             "restarts_done",
-            self.restarts_done as u64,
-            40u64,
-            "restarts",
+            self.restarts_done,
         )?;
+        check.at_most(
+            "large_restarts",
+            self.large_restarts as u64,
+            MAX_DOUBLINGS as u64,
+            "doublings of the population",
+        )?;
+        check.count("spent_large", self.spent_large)?;
+        check.count("spent_small", self.spent_small)?;
+        if self.small && self.config.restart_scheme == RestartScheme::Ipop {
+            return check.inconsistent("small", "is set, but IPOP restarts are all large");
+        }
+        if let Some(p) = self.population {
+            check.at_most("population", p as u64, MAX_POPULATION as u64, "population")?;
+        }
+        if self.restarts_done == 0 && self.population != config.population {
+            return check.inconsistent(
+                "population",
+                "differs from `config.population` before any restart",
+            );
+        }
 
         self.validate_constants(check, n)?;
         let k = &self.constants;
@@ -478,11 +554,11 @@ impl CmaEs {
             return check.out_of_range("constants.mu", 0, "at least 1");
         }
         check.not_above("constants.mu", k.mu, "constants.lambda", k.lambda)?;
-        let expected = CmaConstants::new(n.max(1), self.population_after(self.restarts_done));
+        let expected = CmaConstants::new(n.max(1), self.population);
         let because = || {
             format!(
-                "n = {n}, `config.population` {:?} and {} restarts give",
-                self.config.population, self.restarts_done
+                "n = {n} and the search's population {:?} give",
+                self.population
             )
         };
         for (field, found, wanted) in [
@@ -636,6 +712,10 @@ impl Optimizer for CmaEs {
     fn tell(&mut self, values: &[f64]) {
         assert_eq!(values.len(), self.pending.len(), "tell follows ask");
         self.tell_generation(values);
+        match self.small {
+            true => self.spent_small += values.len(),
+            false => self.spent_large += values.len(),
+        }
         self.restart();
     }
 

@@ -43,7 +43,7 @@ mod validate;
 use serde::{Deserialize, Serialize};
 
 pub use ars::{Ars, ArsConfig, LinearShape};
-pub use cmaes::{CmaConstants, CmaEs, CmaEsConfig};
+pub use cmaes::{CmaConstants, CmaEs, CmaEsConfig, RestartScheme};
 pub use fd::{FiniteDifference, FiniteDifferenceConfig, Scheme};
 pub use nelder_mead::{NelderMead, NelderMeadConfig};
 pub use random::Random;

@@ -742,6 +742,9 @@ mod tests {
             c("/pending/0", json!([1.0, 2.0]), "pending[0]"),
             c("/recent_best", json!(vec![1.0; 100]), "recent_best"),
             c("/recent_best/0", json!("NaN"), "recent_best[0]"),
+            c("/large_restarts", json!(3), "large_restarts"),
+            c("/population", json!(1_000_000_000), "population").when("/restarts_done"),
+            c("/population", json!(7), "population").when("/restarts_done"),
             c("/note", long_note(), "note"),
         ];
         // Symmetric, with a positive diagonal, but |c₀₁| > √(c₀₀ c₁₁).

@@ -6,8 +6,8 @@ use std::str::FromStr;
 use pegasus_core::PolicyClass;
 use pegasus_optim::{
     AnyOptimizer, Ars, ArsConfig, CmaEs, CmaEsConfig, FiniteDifference, FiniteDifferenceConfig,
-    LinearShape, NelderMead, NelderMeadConfig, RandomSearch, RandomSearchConfig, Scheme, Spsa,
-    SpsaConfig,
+    LinearShape, NelderMead, NelderMeadConfig, RandomSearch, RandomSearchConfig, RestartScheme,
+    Scheme, Spsa, SpsaConfig,
 };
 use serde::{Deserialize, Serialize};
 
@@ -98,8 +98,10 @@ pub struct Hyperparameters {
     pub nm_restarts: usize,
     /// cmaes: population λ (default 4 + ⌊3 ln n⌋).
     pub cmaes_population: Option<usize>,
-    /// cmaes: IPOP restarts after a stop, each with twice the population.
+    /// cmaes: large-population restarts after a stop (BIPOP's small ones on top).
     pub cmaes_restarts: usize,
+    /// cmaes: BIPOP (default) or IPOP restarts.
+    pub cmaes_restart_scheme: RestartScheme,
     /// ars: step size α (default half of `step`).
     pub ars_step_size: Option<f64>,
     /// ars: directions N per iteration.
@@ -129,7 +131,8 @@ impl Default for Hyperparameters {
             nm_adaptive: true,
             nm_restarts: 3,
             cmaes_population: None,
-            cmaes_restarts: 0,
+            cmaes_restarts: 9,
+            cmaes_restart_scheme: RestartScheme::Bipop,
             ars_step_size: None,
             ars_directions: 8,
             ars_top: 4,
@@ -214,6 +217,7 @@ pub fn build_optimizer(
                 sigma: step,
                 population: settings.cmaes_population,
                 restarts: settings.cmaes_restarts,
+                restart_scheme: settings.cmaes_restart_scheme,
                 seed,
                 ..CmaEsConfig::default()
             },
