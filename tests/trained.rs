@@ -41,7 +41,7 @@ fn episodes(env: &str, policy: &str, extra: &[&str]) -> Vec<(u64, bool, f64)> {
 }
 
 #[test]
-fn the_trained_helicopter_flies_6000_steps_without_a_crash_on_95_of_100_heldout_scenarios() {
+fn the_trained_helicopter_flies_6000_steps_without_a_crash_on_99_of_100_heldout_scenarios() {
     let policy = fixture("policies/helicopter-hover.json");
     let flights = episodes("helicopter-hover", policy.to_str().unwrap(), &[]);
     // The 6000th step ends every flight and pays 0, crashed or not, as in the 2008
@@ -50,7 +50,7 @@ fn the_trained_helicopter_flies_6000_steps_without_a_crash_on_95_of_100_heldout_
         .iter()
         .filter(|(steps, ended, _)| *steps == 6000 && *ended)
         .count();
-    assert!(flown >= 95, "{flown} of 100 flew all 6000 steps");
+    assert!(flown >= 99, "{flown} of 100 flew all 6000 steps");
     // A crash costs the worst per-step reward for every step not flown, the crashing
     // one included among those flown. All-zero gains (no collective) fall out of the
     // sky within a second, so the penalty is checked even when the policy never crashes.
@@ -71,7 +71,7 @@ fn the_trained_helicopter_flies_6000_steps_without_a_crash_on_95_of_100_heldout_
 }
 
 #[test]
-fn the_trained_bicycle_stays_up_for_100_seconds_on_90_of_100_heldout_scenarios() {
+fn the_trained_bicycle_stays_up_for_100_seconds_on_99_of_100_heldout_scenarios() {
     let dir = Scratch::new("bicycle");
     let policy = fixture("policies/bicycle.json");
     let policy = policy.to_str().unwrap();
@@ -83,7 +83,7 @@ fn the_trained_bicycle_stays_up_for_100_seconds_on_90_of_100_heldout_scenarios()
         .iter()
         .filter(|(steps, fell, _)| *steps == 10_000 && !fell)
         .count();
-    assert!(upright >= 90, "{upright} of 100 stayed up for 100 s");
+    assert!(upright >= 99, "{upright} of 100 stayed up for 100 s");
 
     // With the default goal, 100 m ahead, how often it gets there.
     let rides = episodes("bicycle", policy, &[]);
