@@ -45,6 +45,7 @@ fn main() {
             horizon: 200,
             discount: 1.0,
             scenarios: ScenarioSet::training(1, m),
+            spaces: None,
         };
         let mut evaluator = build_evaluator(&spec, &backend).expect("a farm");
         let thetas = vec![0.0; k * evaluator.task().dim()];

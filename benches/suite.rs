@@ -128,6 +128,7 @@ fn main() {
             discount: 1.0,
             seed: row.seed,
             scenarios: row.scenarios,
+            python: std::path::Path::new(pegasus_session::DEFAULT_PYTHON),
         })
         .expect("the row's task");
         let out = scratch.join(i.to_string());

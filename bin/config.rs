@@ -43,6 +43,7 @@ pub fn objective(
         discount: args.discount,
         seed: args.seed,
         scenarios: args.scenarios,
+        python: &args.farm.python,
     })?)
 }
 
@@ -50,11 +51,11 @@ pub fn objective(
 pub fn farm_settings(args: &FarmArgs) -> Result<FarmSettings> {
     let program =
         std::env::current_exe().context("cannot find the pegasus executable for workers")?;
-    Ok(FarmSettings::checked(
-        program,
-        args.stall_timeout,
-        args.spin_us,
-    )?)
+    let settings = FarmSettings::checked(program, args.stall_timeout, args.spin_us)?;
+    Ok(FarmSettings {
+        python: args.python.clone(),
+        ..settings
+    })
 }
 
 /// The backend of `--backend`, `--local`, `--workers` and `--noise-memory`.

@@ -41,6 +41,7 @@ fn spec(env: &str, m: usize) -> TaskSpec {
         horizon: if env == "cartpole" { 500 } else { 200 },
         discount: 1.0,
         scenarios: ScenarioSet::training(5, m),
+        spaces: None,
     }
 }
 

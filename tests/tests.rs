@@ -9,6 +9,7 @@ mod conformance;
 mod determinism;
 mod farm;
 mod first_contact;
+mod gym_workers;
 mod gymnasium_fixtures;
 mod hostile_input;
 mod lqg;

@@ -57,6 +57,7 @@
 #![deny(missing_docs)]
 
 mod evaluation;
+mod foreign;
 mod normal;
 mod policy;
 pub mod reduction;
@@ -72,6 +73,10 @@ mod task;
 pub use evaluation::{
     BackendInfo, BatchTiming, EvalError, Evaluation, Evaluator, Fault, Quantity, check_batch,
     check_candidate,
+};
+pub use foreign::{
+    FOREIGN_DEFAULT_HORIZON, ForeignActions, ForeignSpaces, GYM_PREFIX, interface_numbers,
+    is_foreign,
 };
 pub use normal::standard_normal_quantile;
 pub use policy::{

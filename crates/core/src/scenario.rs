@@ -184,6 +184,13 @@ impl ScenarioSet {
         rng
     }
 
+    /// The seed of scenario `index` for a simulator with a generator of its own (a
+    /// gymnasium environment's `reset(seed=…)`): number 0 of its environment stream,
+    /// as the raw `u64`. All of the episode's randomness then comes from that seed.
+    pub fn reset_seed(&self, index: usize) -> u64 {
+        self.stream(index, Channel::Environment).next_u64()
+    }
+
     /// Number `k` of a stream by random access, as a uniform or normal draw. This is
     /// the definition the sequential [`NoiseTape`] must agree with.
     pub fn draw_at(&self, index: usize, channel: Channel, k: u64, is_normal: bool) -> f64 {

@@ -67,6 +67,11 @@ pub trait Simulator: Send + Sync {
     }
     /// The actions it accepts.
     fn action_space(&self) -> ActionSpace;
+    /// Whether only foreign (Python) workers can step it: Rust knows its interface
+    /// alone, so only a farm of such workers can evaluate it.
+    fn is_foreign(&self) -> bool {
+        false
+    }
     /// Steps in an episode unless the user sets a horizon.
     fn default_horizon(&self) -> usize;
     /// How rewards combine into a scenario's payoff.

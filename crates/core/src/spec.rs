@@ -8,6 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::foreign::{ForeignSpaces, is_foreign};
 use crate::policy::PolicyKind;
 use crate::scenario::ScenarioSet;
 
@@ -29,6 +30,10 @@ pub struct TaskSpec {
     pub discount: f64,
     /// The scenarios the objective averages over.
     pub scenarios: ScenarioSet,
+    /// A foreign (`gym:`) environment's interface, as its Python side described it;
+    /// absent for the environments written in Rust.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spaces: Option<ForeignSpaces>,
 }
 
 /// A policy class as data; its dimensions come from the environment.
@@ -72,6 +77,23 @@ impl TaskSpec {
             && !config.is_object()
         {
             return invalid("env_config", format!("must be a JSON object, not {config}"));
+        }
+        match (&self.spaces, is_foreign(&self.env)) {
+            (None, true) => {
+                return invalid("spaces", format!("must describe {}'s interface", self.env));
+            }
+            (Some(_), false) => {
+                return invalid(
+                    "spaces",
+                    format!("belongs to gym: environments only, not {}", self.env),
+                );
+            }
+            (Some(spaces), true) => {
+                if let Some(problem) = spaces.problem() {
+                    return invalid("spaces", problem);
+                }
+            }
+            (None, false) => {}
         }
         if self.horizon == 0 {
             return invalid("horizon", "must be at least 1 step".into());
@@ -126,6 +148,7 @@ mod tests {
             horizon: 200,
             discount: 0.99,
             scenarios: ScenarioSet::training(7, 64),
+            spaces: None,
         }
     }
 

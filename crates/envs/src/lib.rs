@@ -17,6 +17,7 @@
 mod acrobot;
 mod bicycle;
 mod cartpole;
+mod gym;
 mod helicopter;
 mod lqg;
 mod mountain_car;
@@ -30,6 +31,7 @@ use serde::de::DeserializeOwned;
 pub use acrobot::{Acrobot, AcrobotConfig};
 pub use bicycle::{Bicycle, BicycleConfig};
 pub use cartpole::{BALANCING_POLICY, CartPole, CartPoleConfig};
+pub use gym::Gym;
 pub use helicopter::{CRASH_STEP_PENALTY, EPISODE_STEPS, Helicopter, HelicopterConfig};
 pub use lqg::{GainError, Lqg, LqgConfig, LqgError, LqgOptimum, RiccatiFailure};
 pub use mountain_car::{MountainCar, MountainCarConfig};
@@ -85,6 +87,13 @@ pub const ENVIRONMENTS: &[EnvInfo] = &[
     },
 ];
 
+/// What every `gym:ID` is (a linear policy has an offset).
+const GYM_INFO: EnvInfo = EnvInfo {
+    id: "gym:ID",
+    summary: "a gymnasium environment, stepped by Python farm workers (--backend farm)",
+    default_bias: true,
+};
+
 /// Why an environment could not be built.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -122,6 +131,14 @@ pub enum EnvError {
         env: &'static str,
         /// What is wrong, naming the field.
         error: ConfigError,
+    },
+    /// A `gym:` environment asked of something that steps environments in Rust.
+    #[error(
+        "{id} is a gymnasium environment, simulated by Python workers: use it with --backend farm"
+    )]
+    Foreign {
+        /// The id asked for.
+        id: String,
     },
     /// A task spec out of range.
     #[error(transparent)]
@@ -161,6 +178,9 @@ pub enum ConfigError {
 
 /// The registry entry for `id`.
 pub fn info(id: &str) -> Result<&'static EnvInfo, EnvError> {
+    if pegasus_core::is_foreign(id) {
+        return Ok(&GYM_INFO);
+    }
     ENVIRONMENTS
         .iter()
         .find(|e| e.id == id)
@@ -180,6 +200,9 @@ pub fn build(
     id: &str,
     config: Option<&serde_json::Value>,
 ) -> Result<Arc<dyn Environment>, EnvError> {
+    if pegasus_core::is_foreign(id) {
+        return Err(EnvError::Foreign { id: id.to_string() });
+    }
     let info = info(id)?;
     let env = info.id;
     let bad = |error: ConfigError| EnvError::Config { env, error };
@@ -231,12 +254,21 @@ fn check_non_negative(field: &'static str, value: f64) -> Result<(), ConfigError
     }
 }
 
+/// The environment of a spec: built over its config, or for a `gym:` id the
+/// interface the spec holds.
+pub fn build_of_spec(spec: &pegasus_core::TaskSpec) -> Result<Arc<dyn Environment>, EnvError> {
+    Ok(match &spec.spaces {
+        Some(spaces) => Arc::new(Gym::new(&spec.env, spaces.clone())),
+        None => build(&spec.env, spec.env_config.as_ref())?,
+    })
+}
+
 /// The task a spec describes: its environment built over its config, its policy class
 /// for that environment, its horizon. Coordinators, farm workers and MPI ranks all
 /// build their task here, so they build the same one.
 pub fn build_task(spec: &pegasus_core::TaskSpec) -> Result<pegasus_core::Task, EnvError> {
     spec.validate().map_err(EnvError::Spec)?;
-    let env = build(&spec.env, spec.env_config.as_ref())?;
+    let env = build_of_spec(spec)?;
     let sim = env.simulator();
     let class = pegasus_core::PolicyClass::new(
         spec.policy.kind,

@@ -18,7 +18,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use pegasus_core::reduction::CELL_WIRE;
+use pegasus_core::reduction::{CELL_WIRE, reduce};
 use pegasus_core::{
     BackendInfo, BatchTiming, Cell, EvalError, Evaluator, NodeId, PieceQueues, Quantity,
     ScenarioSet, Task, TaskSpec, TreeMerger, check_batch, piece_level, pieces, slices,
@@ -27,7 +27,7 @@ use pegasus_core::{
 use crate::error::FarmError;
 use crate::protocol::{
     Assignment, MAX_ASSIGNMENTS, PROTOCOL_VERSION, REVOKE, RequestHeader, RequestKind,
-    ResultHeader, ResultKind, TaskHeader, probe_payoffs,
+    ResultHeader, ResultKind, TaskHeader, interface, probe_payoffs,
 };
 use crate::run_space::RunSpace;
 use crate::services::{Services, spin_then_block};
@@ -54,6 +54,8 @@ pub struct FarmOptions {
     pub startup_timeout: Duration,
     /// Worker failures tolerated in one run before giving up (default 16).
     pub max_failures: usize,
+    /// Environment variables set for the workers (a Python worker's `PYTHONPATH`).
+    pub env: Vec<(OsString, OsString)>,
 }
 
 impl FarmOptions {
@@ -68,6 +70,7 @@ impl FarmOptions {
             stall_timeout: Duration::from_secs(2),
             startup_timeout: Duration::from_secs(30),
             max_failures: 16,
+            env: Vec::new(),
         }
     }
 }
@@ -108,7 +111,11 @@ pub struct Farm {
     task: Task,
     options: FarmOptions,
     run_id: u64,
-    probe: [f64; 2],
+    /// The probe payoffs every worker must send: the coordinator's own, or for a
+    /// foreign environment (which it cannot step) the first ready worker's.
+    probe: Option<[f64; 2]>,
+    /// The interface every worker must announce.
+    interface: Vec<f64>,
     workers: Vec<WorkerProcess>,
     next_slot: u32,
     next_request: u64,
@@ -212,7 +219,8 @@ impl Farm {
             .create()
             .map_err(|e| FarmError::ipc("listen for workers", e))?;
 
-        let probe = probe_payoffs(&task);
+        let probe = (!task.simulator().is_foreign()).then(|| probe_payoffs(&task));
+        let interface = interface(&task);
         let run_id = u64::from(std::process::id()) << 32
             | u64::from(
                 std::time::SystemTime::now()
@@ -225,6 +233,7 @@ impl Farm {
             options,
             run_id,
             probe,
+            interface,
             workers: Vec::new(),
             next_slot: 0,
             next_request: 0,
@@ -263,6 +272,7 @@ impl Farm {
             .args(["--run-id", &self.run_id.to_string()])
             .args(["--slot", &slot.to_string()])
             .args(["--parent-pid", &std::process::id().to_string()])
+            .envs(self.options.env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             // A group of its own: a signal meant for the coordinator's group (Ctrl-C,
@@ -338,17 +348,38 @@ impl Farm {
                     self.send_task()?;
                 }
                 ResultKind::Ready => {
-                    if header.dim as usize != self.task.dim()
-                        || !same_bits(header.probe, self.probe)
-                    {
+                    let interface = sample.payload();
+                    let same_interface = interface.len() == self.interface.len()
+                        && interface
+                            .iter()
+                            .zip(&self.interface)
+                            .all(|(a, b)| a.to_bits() == b.to_bits());
+                    if !same_interface {
                         return Err(FarmError::TaskMismatch {
                             slot: header.slot,
                             detail: format!(
-                                "{} parameters and probe payoffs {:?}, the coordinator's {} and {:?}",
+                                "its environment has the interface {interface:?}, the task {:?} \
+                                 ([observation components, actions (0: a box), action components, \
+                                 low…, high…])",
+                                self.interface
+                            ),
+                        });
+                    }
+                    let probe = *self.probe.get_or_insert(header.probe);
+                    if header.dim as usize != self.task.dim() || !same_bits(header.probe, probe) {
+                        let whose = if self.task.simulator().is_foreign() {
+                            "the first worker's"
+                        } else {
+                            "the coordinator's"
+                        };
+                        return Err(FarmError::TaskMismatch {
+                            slot: header.slot,
+                            detail: format!(
+                                "{} parameters and probe payoffs {:?}, {whose} {} and {:?}",
                                 header.dim,
                                 header.probe,
                                 self.task.dim(),
-                                self.probe
+                                probe
                             ),
                         });
                     }
@@ -361,9 +392,10 @@ impl Farm {
                         message: header.message(),
                     });
                 }
-                ResultKind::Payoffs | ResultKind::Statistics => {
-                    deliver(kind, &header, sample.payload())?
-                }
+                ResultKind::Payoffs
+                | ResultKind::Statistics
+                | ResultKind::RawPayoffs
+                | ResultKind::RawStatistics => deliver(kind, &header, sample.payload())?,
                 ResultKind::Heartbeat => {} // being heard from is all it says
             }
         }
@@ -723,7 +755,13 @@ fn accept(
     header: &ResultHeader,
     numbers: &[f64],
 ) -> Result<Option<(u64, Vec<Cell>)>, FarmError> {
-    if kind != expected || header.batch_id != batch_id {
+    let raw = match (expected, kind) {
+        (ResultKind::Payoffs, ResultKind::RawPayoffs)
+        | (ResultKind::Statistics, ResultKind::RawStatistics) => true,
+        _ if kind == expected => false,
+        _ => return Ok(None),
+    };
+    if header.batch_id != batch_id {
         return Ok(None);
     }
     let bad = |message: String| FarmError::Worker {
@@ -738,6 +776,25 @@ fn accept(
         return Err(bad(format!(
             "sent the scenarios {}..{}, which are no piece of the batch",
             header.start, header.end
+        )));
+    }
+    if raw {
+        let span = header.end - header.start;
+        if header.rows != rows as u64 || Some(numbers.len() as u64) != span.checked_mul(rows as u64)
+        {
+            return Err(bad(format!(
+                "sent {} numbers in {} rows for {rows} rows of {span} scenarios",
+                numbers.len(),
+                header.rows
+            )));
+        }
+        let id = NodeId {
+            level: grid.level,
+            index: piece,
+        };
+        return Ok(Some((
+            piece,
+            reduce(numbers, rows, header.start, id, grid.m),
         )));
     }
     if header.rows != rows as u64 || Some(numbers.len()) != rows.checked_mul(CELL_WIRE) {

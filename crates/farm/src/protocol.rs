@@ -27,7 +27,7 @@ use pegasus_core::{ScenarioSet, Split};
 
 /// Bumped whenever a header or the meaning of a field changes. A worker that speaks
 /// another version is refused at startup.
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// Most ranges one request can assign, and so the most workers a farm can have: as
 /// many as a large host has cores.
@@ -90,7 +90,8 @@ wire_kind!(RequestKind, "request kind", { Evaluate = 1, Stop = 2, Statistics = 3
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
 pub enum ResultKind {
-    /// The worker is up; `probe` holds its payoffs of the probe scenarios.
+    /// The worker is up; `probe` holds its payoffs of the probe scenarios and the
+    /// payload its environment's interface (`pegasus_core::interface_numbers`).
     Ready = 1,
     /// The payoffs of the piece `start..end` reduced to its tree node: K cells of
     /// [`pegasus_core::reduction::CELL_WIRE`] numbers.
@@ -104,9 +105,17 @@ pub enum ResultKind {
     Statistics = 5,
     /// The worker has joined and waits for the task.
     Joined = 6,
+    /// The payoffs of the piece `start..end` unreduced: K rows of one number per
+    /// scenario, row-major. What a foreign (Python) worker sends; the coordinator
+    /// reduces them as a Rust worker would have.
+    RawPayoffs = 7,
+    /// The observation statistics of the piece `start..end` unreduced (see
+    /// [`ResultKind::RawPayoffs`]).
+    RawStatistics = 8,
 }
 wire_kind!(ResultKind, "result kind", {
     Ready = 1, Payoffs = 2, Heartbeat = 3, Error = 4, Statistics = 5, Joined = 6,
+    RawPayoffs = 7, RawStatistics = 8,
 });
 
 /// The header of the task sample, whose payload is the task spec's JSON bytes.
@@ -327,11 +336,22 @@ impl ResultHeader {
     }
 }
 
+/// The interface a worker announces in its ready message.
+pub fn interface(task: &pegasus_core::Task) -> Vec<f64> {
+    let sim = task.simulator();
+    pegasus_core::interface_numbers(sim.observation_dim(), &sim.action_space())
+}
+
+/// The probe scenarios: two training scenarios of this seed.
+pub const PROBE_SEED: u64 = 0x5eed_cafe;
+
 /// The payoffs of `θᵢ = (i + 1)/100` on two fixed scenarios: a worker sends them when
 /// it is ready and the coordinator compares their bits with its own, so both sides
 /// provably built the same task (environment, its configuration, policy, horizon).
+/// A foreign environment's coordinator cannot compute them; it compares every
+/// worker's with the first one's.
 pub fn probe_payoffs(task: &pegasus_core::Task) -> [f64; 2] {
-    let scenarios = pegasus_core::ScenarioSet::training(0x5eed_cafe, 2);
+    let scenarios = pegasus_core::ScenarioSet::training(PROBE_SEED, 2);
     let theta: Vec<f64> = (0..task.dim()).map(|i| (i + 1) as f64 / 100.0).collect();
     let mut payoffs = [0.0; 2];
     task.payoffs(

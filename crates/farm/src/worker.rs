@@ -21,7 +21,7 @@ use pegasus_core::{NodeId, NoiseCache, Quantity, ScenarioSet, Task, TaskSpec};
 use crate::error::FarmError;
 use crate::protocol::{
     PROTOCOL_VERSION, REVOKE, RequestHeader, RequestKind, ResultHeader, ResultKind, TaskHeader,
-    probe_payoffs,
+    interface, probe_payoffs,
 };
 use crate::run_space::RunSpace;
 use crate::services::{Services, spin_then_block};
@@ -176,7 +176,7 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
     ready.dim = task.dim() as u64;
     ready.probe = probe_payoffs(&task);
     ready.node_id = node.id().value();
-    outbox.send_header(ready)?;
+    outbox.send_numbers(ready, &interface(&task))?;
 
     let mut cache = NoiseCache::new(usize::try_from(settings.noise_budget).unwrap_or(usize::MAX));
     let mut batch: Option<Batch> = None;
@@ -339,6 +339,12 @@ fn receive_task(
             }
             let spec = TaskSpec::from_json(sample.payload()).map_err(|e| refuse(e.to_string()))?;
             let task = pegasus_envs::build_task(&spec).map_err(|e| refuse(e.to_string()))?;
+            if task.simulator().is_foreign() {
+                return Err(refuse(format!(
+                    "{} is stepped by Python workers (python -m pegasus_gym), not by pegasus",
+                    spec.env
+                )));
+            }
             return Ok((task, header));
         }
         if Instant::now() > deadline {
@@ -426,10 +432,16 @@ impl Outbox<'_> {
 
     /// Sends a header-only sample.
     fn send_header(&self, header: ResultHeader) -> Result<(), FarmError> {
+        self.send_numbers(header, &[])
+    }
+
+    /// Sends `header` with `numbers` as the payload.
+    fn send_numbers(&self, header: ResultHeader, numbers: &[f64]) -> Result<(), FarmError> {
         let mut sample = self
             .results
-            .loan_slice(0)
+            .loan_slice(numbers.len())
             .map_err(|e| FarmError::ipc("loan a sample", e))?;
+        sample.payload_mut().copy_from_slice(numbers);
         *sample.user_header_mut() = header;
         sample
             .send()

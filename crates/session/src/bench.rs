@@ -108,6 +108,7 @@ impl BenchConfig {
         // A piece's numbers are what a thread or worker holds at a time.
         let held = scenarios.min(1 << pegasus_core::reduction::MAX_PIECE_LEVEL);
         crate::limits::check_table_fits(candidates, held, &what)?;
+        let python = FarmSettings::default_python();
         let (spec, theta) = crate::spec::build_spec(&crate::spec::ObjectiveChoice {
             env,
             env_config: None,
@@ -124,6 +125,7 @@ impl BenchConfig {
             discount: 1.0,
             seed: 1,
             scenarios,
+            python: &python,
         })?;
         let base = match policy_file {
             None if env == "cartpole" => pegasus_envs::BALANCING_POLICY.to_vec(),

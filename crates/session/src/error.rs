@@ -75,6 +75,14 @@ pub enum SessionError {
     /// The environment, its config or the task could not be built.
     #[error(transparent)]
     Env(#[from] pegasus_envs::EnvError),
+    /// The interpreter of Python workers could not describe a gym environment.
+    #[error("--python {}: {problem}", python.display())]
+    Python {
+        /// The interpreter.
+        python: std::path::PathBuf,
+        /// What went wrong.
+        problem: String,
+    },
     /// The farm could not start.
     #[error("cannot start the farm: {0}")]
     Farm(#[from] pegasus_farm::FarmError),

@@ -93,6 +93,20 @@ pub fn evaluate_policy(
     want_payoffs: bool,
     want_episodes: bool,
 ) -> Result<EvalReport, SessionError> {
+    if (want_payoffs || want_episodes) && pegasus_core::is_foreign(&spec.env) {
+        let flag = if want_payoffs {
+            "--payoffs"
+        } else {
+            "--episodes"
+        };
+        return Err(SessionError::setting(
+            flag,
+            format!(
+                "replays every scenario in this process, and {} runs in Python workers",
+                spec.env
+            ),
+        ));
+    }
     let mut evaluator = build_evaluator(spec, backend)?;
     let started = Instant::now();
     let evaluation = evaluator.evaluate(scenarios, theta)?;

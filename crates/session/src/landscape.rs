@@ -48,7 +48,7 @@ pub fn landscape(
     crate::limits::check_table_fits(points, held, &what)?;
     let direction = match direction {
         Some(path) => {
-            let env = pegasus_envs::build(&spec.env, spec.env_config.as_ref())?;
+            let env = pegasus_envs::build_of_spec(spec)?;
             let (policy, d) = crate::objective::policy_from_file(path, env.as_ref())?;
             if policy != spec.policy {
                 return Err(SessionError::setting(

@@ -23,6 +23,7 @@
 //!     horizon: 500,
 //!     discount: 1.0,
 //!     scenarios: ScenarioSet::training(1, 64),
+//!     spaces: None,
 //! };
 //! let backend = BackendSpec {
 //!     kind: BackendKind::Farm,
@@ -45,6 +46,7 @@ mod compare;
 mod error;
 mod eval;
 mod exit;
+mod gym;
 mod human;
 mod landscape;
 mod limits;
@@ -69,6 +71,7 @@ pub use compare::{CompareRow, Comparison, compare};
 pub use error::{SessionError, signal_name};
 pub use eval::{EpisodeReport, EvalReport, evaluate_policy};
 pub use exit::{exit_for, one_line, report_panics_in_one_line, show};
+pub use gym::DEFAULT_PYTHON;
 pub use human::{count, estimate, significant};
 pub use landscape::{Landscape, landscape};
 pub use limits::{available_memory, check_table_fits};

@@ -49,6 +49,8 @@ pub struct FarmSettings {
     pub stall_timeout: Duration,
     /// How long to busy-poll for an answer before blocking.
     pub spin: Duration,
+    /// The interpreter of Python workers (`gym:` environments).
+    pub python: PathBuf,
 }
 
 /// The most threads or worker processes one backend may have.
@@ -84,9 +86,9 @@ impl FarmSettings {
             ));
         }
         Ok(FarmSettings {
-            program,
             stall_timeout: Duration::from_secs_f64(stall_seconds),
             spin: Duration::from_micros(spin_us),
+            ..FarmSettings::new(program)
         })
     }
 
@@ -96,7 +98,16 @@ impl FarmSettings {
             program,
             stall_timeout: Duration::from_secs_f64(Self::STALL_SECONDS),
             spin: Duration::from_micros(Self::SPIN_US),
+            python: Self::default_python(),
         }
+    }
+
+    /// The interpreter of Python workers unless `--python` names one: `PEGASUS_PYTHON`,
+    /// else `python3`.
+    pub fn default_python() -> PathBuf {
+        std::env::var_os("PEGASUS_PYTHON")
+            .filter(|p| !p.is_empty())
+            .map_or_else(|| crate::gym::DEFAULT_PYTHON.into(), PathBuf::from)
     }
 
     /// The default stall timeout, in seconds (`--stall-timeout`).
@@ -172,20 +183,37 @@ pub fn build_evaluator(
     let rollouts = backend.workers.max(1);
     let what = format!("--horizon {} ({rollouts} rollouts at a time)", spec.horizon);
     crate::limits::check_table_fits(rollouts, per_rollout, &what)?;
+    let foreign = task.simulator().is_foreign();
     let evaluator: Box<dyn Evaluator> = match backend.kind {
+        BackendKind::Inproc if foreign => {
+            return Err(SessionError::setting(
+                "--backend inproc",
+                format!(
+                    "cannot step {}: a gymnasium environment runs in Python workers, \
+                     so use --backend farm (with --workers W)",
+                    spec.env
+                ),
+            ));
+        }
         BackendKind::Inproc => {
             Box::new(InProcess::new(task, backend.workers, backend.noise_memory))
         }
         BackendKind::Farm => {
+            let (program, args, env) = if foreign {
+                crate::gym::worker_command(&backend.farm.python)
+            } else {
+                (
+                    backend.farm.program.clone(),
+                    vec!["worker".into()],
+                    Vec::new(),
+                )
+            };
             let options = FarmOptions {
                 noise_budget: backend.noise_memory,
                 spin: backend.farm.spin,
                 stall_timeout: backend.farm.stall_timeout,
-                ..FarmOptions::new(
-                    backend.workers,
-                    backend.farm.program.clone(),
-                    vec!["worker".into()],
-                )
+                env,
+                ..FarmOptions::new(backend.workers, program, args)
             };
             Box::new(Farm::start(spec, options)?)
         }

@@ -40,6 +40,16 @@ pub fn reinforce(
     mut run_dir: Option<&mut RunDir>,
 ) -> Result<Trained, SessionError> {
     let started = Instant::now();
+    if pegasus_core::is_foreign(&spec.env) {
+        return Err(SessionError::setting(
+            "--optimizer",
+            format!(
+                "reinforce runs its episodes in this process, and {} runs in Python workers: \
+                 choose another optimizer",
+                spec.env
+            ),
+        ));
+    }
     if spec.policy.kind != PolicyKind::Linear {
         return Err(SessionError::setting(
             "--optimizer",

@@ -3,8 +3,9 @@
 //! both build first.
 
 use std::path::Path;
+use std::sync::Arc;
 
-use pegasus_core::{PolicyKind, PolicySpec, ScenarioSet, TaskSpec};
+use pegasus_core::{Environment, PolicyKind, PolicySpec, ScenarioSet, TaskSpec};
 
 use crate::error::SessionError;
 use crate::objective::policy_from_file;
@@ -45,6 +46,8 @@ pub struct ObjectiveChoice<'a> {
     pub seed: u64,
     /// How many scenarios.
     pub scenarios: usize,
+    /// The interpreter that describes a `gym:` environment.
+    pub python: &'a Path,
 }
 
 /// The task spec of `choice`, checked by building its task, and the starting θ.
@@ -56,12 +59,24 @@ pub fn build_spec(choice: &ObjectiveChoice<'_>) -> Result<(TaskSpec, Vec<f64>), 
             format!("the discount must lie in (0, 1], not {}", choice.discount),
         ));
     }
-    let env = pegasus_envs::build(choice.env, choice.env_config.as_ref()).map_err(|source| {
-        SessionError::EnvConfig {
-            source_name: choice.env_config_source.to_string(),
-            source,
-        }
-    })?;
+    let spaces = if pegasus_core::is_foreign(choice.env) {
+        Some(crate::gym::describe(
+            choice.python,
+            choice.env,
+            choice.env_config.as_ref(),
+        )?)
+    } else {
+        None
+    };
+    let env: Arc<dyn Environment> = match &spaces {
+        Some(spaces) => Arc::new(pegasus_envs::Gym::new(choice.env, spaces.clone())),
+        None => pegasus_envs::build(choice.env, choice.env_config.as_ref()).map_err(|source| {
+            SessionError::EnvConfig {
+                source_name: choice.env_config_source.to_string(),
+                source,
+            }
+        })?,
+    };
     let (policy, theta) = match choice.policy {
         PolicyChoice::File(path) => {
             let (policy, theta) = policy_from_file(path, env.as_ref())?;
@@ -85,6 +100,7 @@ pub fn build_spec(choice: &ObjectiveChoice<'_>) -> Result<(TaskSpec, Vec<f64>), 
             .unwrap_or_else(|| env.simulator().default_horizon()),
         discount: choice.discount,
         scenarios: ScenarioSet::training(choice.seed, choice.scenarios),
+        spaces,
     };
     let task = pegasus_envs::build_task(&spec)?;
     let theta = theta.unwrap_or_else(|| {
