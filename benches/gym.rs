@@ -3,10 +3,11 @@
 //!
 //! `cargo bench --bench gym` (needs `target/py`, which `scripts/test` makes, or
 //! `PEGASUS_PYTHON`) evaluates K = 4 copies of a balancing linear policy (perturbed a
-//! little) on m = 32 scenarios of InvertedPendulum-v5, 1000 steps each, on a farm of
-//! W = 1 and W = 2 Python workers, then runs the same 128 episodes (the same reset
-//! seeds) through `AsyncVectorEnv` and a `multiprocessing.Pool` of 2 processes
-//! (`benches/gym_peers.py`), and prints steps per second for each.
+//! little) on m = 64 scenarios of InvertedPendulum-v5, 1000 steps each, on a farm of
+//! W = 1 and W = 2 Python workers, then runs the same 256 episodes (the same reset
+//! seeds) through a `multiprocessing.Pool` of 2 processes and `AsyncVectorEnv` with 2
+//! and 8 sub-environments (`benches/gym_peers.py`; the vector env once, it is slow),
+//! and prints steps per second for each.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -21,7 +22,7 @@ use pegasus_session::{
 const ENV: &str = "gym:InvertedPendulum-v5";
 const BALANCING: &str = r#"{"kind": "linear", "input_dim": 4, "output_dim": 1,
     "weights": [[-0.0064, 1.6295, 0.4758, 2.5485]], "bias": [0.0029]}"#;
-const SCENARIOS: usize = 32;
+const SCENARIOS: usize = 64;
 const CANDIDATES: usize = 4;
 const REPEATS: usize = 3;
 
@@ -114,6 +115,10 @@ fn main() {
     let mut fastest_peer: f64 = 0.0;
     for (name, label) in [
         ("async_vector_env", "gymnasium AsyncVectorEnv, 2 processes"),
+        (
+            "async_vector_env_wide",
+            "gymnasium AsyncVectorEnv, 8 processes",
+        ),
         ("pool", "multiprocessing.Pool over episodes, 2"),
     ] {
         let runs = peers[name].as_array().expect("runs");

@@ -4,8 +4,9 @@ episodes as the farm's batch, run by gymnasium's ``AsyncVectorEnv`` and by a
 
 Reads one JSON object on stdin, ``{"env", "thetas": [[...]], "seeds": [...],
 "horizon", "processes", "repeats"}``, and prints ``{"async_vector_env": [seconds...],
-"pool": [seconds...], "steps": n}``: the wall time of each repeat of the whole work,
-and the steps it simulates. The policy is the linear one with an offset, clipped to
+"async_vector_env_wide": [...], "pool": [...]}``: for each repeat of the whole work,
+its wall time and the steps it simulated (the vector env once, at 1 and 4
+sub-environments per process slot). The policy is the linear one with an offset, clipped to
 the action box (a continuous-action environment).
 """
 
@@ -87,12 +88,14 @@ def async_vector_env(work, processes):
 
 def main():
     work = json.load(sys.stdin)
-    result = {"async_vector_env": [], "pool": []}
+    processes = work["processes"]
+    result = {"async_vector_env": [], "async_vector_env_wide": [], "pool": []}
     for _ in range(work["repeats"]):
-        seconds, steps = async_vector_env(work, work["processes"])
-        result["async_vector_env"].append([seconds, steps])
-        seconds, steps = pool(work, work["processes"])
-        result["pool"].append([seconds, steps])
+        result["pool"].append(pool(work, processes))
+    # AsyncVectorEnv pays a round trip per step: once with one sub-environment per
+    # core, once with 4 per core, which spreads each round trip over more steps.
+    result["async_vector_env"].append(async_vector_env(work, processes))
+    result["async_vector_env_wide"].append(async_vector_env(work, 4 * processes))
     print(json.dumps(result))
 
 

@@ -45,11 +45,12 @@ fn reference_payoffs(
     gym_id: &str,
     set: &ScenarioSet,
     theta: &[f64],
+    hidden: &[usize],
     horizon: usize,
 ) -> Vec<f64> {
     let seeds: Vec<u64> = (0..set.count).map(|i| set.reset_seed(i)).collect();
     let input = serde_json::json!({
-        "env": gym_id, "seeds": seeds, "theta": theta, "bias": true, "hidden": [],
+        "env": gym_id, "seeds": seeds, "theta": theta, "bias": true, "hidden": hidden,
         "horizon": horizon, "discount": 1.0,
     });
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/reference.py");
@@ -124,7 +125,7 @@ fn the_objective_is_the_reference_loops_bit_for_bit_for_one_and_two_workers() {
             } else {
                 ScenarioSet::training(3, 7)
             };
-            let payoffs = reference_payoffs(&python, gym_id, &set, &theta, horizon);
+            let payoffs = reference_payoffs(&python, gym_id, &set, &theta, &[], horizon);
             let distinct = payoffs
                 .iter()
                 .map(|p| p.to_bits())
@@ -147,6 +148,34 @@ fn the_objective_is_the_reference_loops_bit_for_bit_for_one_and_two_workers() {
 }
 
 #[test]
+fn an_mlp_policy_drives_a_gym_environment_as_the_reference_computes_it() {
+    let Some(python) = python() else { return };
+    let dir = Scratch::new("gym-mlp");
+    // 4 → 3 tanh units → 1 output: rows of W₁, b₁, then W_out, b_out.
+    let theta = [
+        0.3, -0.2, 1.1, 0.4, -0.5, 0.7, 0.9, 0.1, 0.2, 0.6, -1.2, 0.8, 0.05, -0.1, 0.02, 1.5, -0.7,
+        0.9, 0.01,
+    ];
+    let layers = serde_json::json!([
+        {"weights": [&theta[0..4], &theta[4..8], &theta[8..12]], "bias": &theta[12..15]},
+        {"weights": [&theta[15..18]], "bias": &theta[18..19]},
+    ]);
+    let policy = serde_json::json!({
+        "kind": "mlp", "input_dim": 4, "output_dim": 1, "hidden": [3], "layers": layers,
+    });
+    let file = dir.write("mlp.json", &policy.to_string());
+    let set = ScenarioSet::training(3, 7);
+    let payoffs = reference_payoffs(&python, "CartPole-v1", &set, &theta, &[3], 500);
+    let expected = Reduced::of_table(1, 7, &payoffs).mean(0);
+    let objective = farm_eval(&python, "gym:CartPole-v1", &file, 2, false);
+    assert_eq!(
+        objective.to_bits(),
+        expected.to_bits(),
+        "{objective} vs {expected} from {payoffs:?}"
+    );
+}
+
+#[test]
 fn the_python_side_draws_pegasus_reset_seeds_and_mirrors_the_header_layouts() {
     let Some(python) = python() else { return };
     let package = Path::new(env!("CARGO_MANIFEST_DIR")).join("python");
@@ -157,7 +186,7 @@ fn the_python_side_draws_pegasus_reset_seeds_and_mirrors_the_header_layouts() {
         let output = Command::new(&python)
             .args([
                 "-m",
-                "pegasus_gym",
+                "pegasus.gym",
                 "seeds",
                 "--split",
                 split,
@@ -167,7 +196,7 @@ fn the_python_side_draws_pegasus_reset_seeds_and_mirrors_the_header_layouts() {
             .args(["--seed", &set.seed.to_string()])
             .env("PYTHONPATH", &package)
             .output()
-            .expect("run pegasus_gym seeds");
+            .expect("run pegasus.gym seeds");
         let seeds: Vec<u64> = serde_json::from_slice(&output.stdout).expect("seeds");
         let ours: Vec<u64> = (0..5).map(|i| set.reset_seed(i)).collect();
         assert_eq!(seeds, ours, "{split}");
@@ -178,7 +207,7 @@ fn the_python_side_draws_pegasus_reset_seeds_and_mirrors_the_header_layouts() {
     let output = Command::new(&python)
         .args([
             "-c",
-            "import json; from pegasus_gym import protocol; print(json.dumps(protocol.layouts()))",
+            "import json; from pegasus.gym import protocol; print(json.dumps(protocol.layouts()))",
         ])
         .env("PYTHONPATH", &package)
         .output()
@@ -194,6 +223,11 @@ fn the_python_side_draws_pegasus_reset_seeds_and_mirrors_the_header_layouts() {
         "ResultHeader.probe": offset_of!(ResultHeader, probe),
         "ResultHeader.node_id": offset_of!(ResultHeader, node_id),
         "ResultHeader.message": offset_of!(ResultHeader, message),
+        "PROTOCOL_VERSION": pegasus_farm::protocol::PROTOCOL_VERSION,
+        "MAX_ASSIGNMENTS": pegasus_farm::protocol::MAX_ASSIGNMENTS,
+        "MAX_MESSAGE": pegasus_farm::protocol::MAX_MESSAGE,
+        "MAX_PIECE_LEVEL": pegasus_core::reduction::MAX_PIECE_LEVEL,
+        "PROBE_SEED": pegasus_farm::protocol::PROBE_SEED,
     });
     assert_eq!(theirs, ours);
 }
@@ -362,7 +396,32 @@ fn gym_ids_are_refused_where_rust_would_step_them_and_bad_ids_are_named() {
     };
     let farm = ["--backend", "farm"];
     let cartpole = "gym:CartPole-v1";
-    assert_user_error(eval(cartpole, &policy, &python, &[]), "use --backend farm");
+    assert_user_error(
+        eval(cartpole, &policy, &python, &[]),
+        "inproc cannot evaluate gym:CartPole-v1",
+    );
+    let out = dir.join("softmax");
+    let softmax = crate::common::run(&[
+        "train",
+        "--env",
+        cartpole,
+        "--policy-kind",
+        "softmax",
+        "--scenarios",
+        "2",
+        "--seed",
+        "1",
+        "--backend",
+        "farm",
+        "--python",
+        &python,
+        "--out",
+        &out,
+    ]);
+    assert_user_error(
+        softmax,
+        "--policy-kind softmax: Python workers drive gym:CartPole-v1 with linear",
+    );
     assert_user_error(
         eval(
             cartpole,
@@ -381,6 +440,36 @@ fn gym_ids_are_refused_where_rust_would_step_them_and_bad_ids_are_named() {
         "--python /nonexistent/python: cannot be run",
     );
     assert_user_error(eval(cartpole, &wide, &python, &farm), "wide.json");
+    assert_user_error(
+        eval(cartpole, &policy, &python, &["--backend", "mpi"]),
+        "--backend mpi cannot evaluate gym:CartPole-v1",
+    );
+    let step = crate::common::run_with_input(
+        &["sim", "step", "--env", cartpole],
+        r#"{"state": [0, 0, 0, 0], "action": 1}"#,
+    );
+    assert_user_error(step, "only Python farm workers step it");
+    let compare = crate::common::run(&[
+        "compare",
+        "--env",
+        cartpole,
+        "--scenarios",
+        "2",
+        "--seed",
+        "1",
+        "--rollouts",
+        "100",
+        "--backend",
+        "farm",
+        "--python",
+        &python,
+    ]);
+    assert_user_error(
+        compare,
+        "--optimizers reinforce runs its episodes in this process",
+    );
+    let bench = crate::common::run(&["bench", "--env", cartpole]);
+    assert_user_error(bench, "`cargo bench --bench gym` measures Python workers");
 }
 
 #[test]

@@ -1,5 +1,5 @@
 """The reference that decides gym payoffs in the tests: a plain serial loop over
-``gymnasium.make(ID)``, no farm, no pegasus_gym. It reads one JSON object on stdin,
+``gymnasium.make(ID)``, no farm, no pegasus.gym. It reads one JSON object on stdin,
 
     {"env": "CartPole-v1", "env_config": {...} | null, "seeds": [s_0, s_1, ...],
      "theta": [...], "bias": true, "hidden": [], "horizon": H, "discount": γ}
@@ -53,7 +53,13 @@ def main():
                 x = [math.tanh(v) for v in x]
             z, _ = affine(theta, at, x, outputs, task["bias"] or bool(hidden))
             if discrete:
-                action = (1 if z[0] > 0.0 else 0) if space.n == 2 else int(np.argmax(z))
+                if space.n == 2:
+                    action = 1 if z[0] > 0.0 else 0
+                else:
+                    action = 0
+                    for j in range(1, len(z)):
+                        if z[j] > z[action]:
+                            action = j
             else:
                 lo, hi = space.low.astype(float), space.high.astype(float)
                 action = np.array(

@@ -23,6 +23,15 @@ pub fn stop_requested() -> Option<i32> {
     }
 }
 
+/// Takes back a stop request, returning its signal: for a host that turns a stop into
+/// an exception of its own and goes on (the Python module's `KeyboardInterrupt`).
+pub fn take_stop() -> Option<i32> {
+    match SIGNAL.swap(0, Ordering::SeqCst) {
+        0 => None,
+        signal => Some(signal),
+    }
+}
+
 static CLEANUPS: AtomicUsize = AtomicUsize::new(0);
 
 /// Held while something must be cleaned up before the process may exit (a farm's

@@ -1,5 +1,5 @@
 //! `gym:ID`: a gymnasium environment, stepped by Python farm workers
-//! (`python/pegasus_gym`). Rust holds only its interface, from the task spec, so
+//! (`python/pegasus/gym`). Rust holds only its interface, from the task spec, so
 //! that the policy class, its parameter count and the coordinator's checks are the
 //! same as for any other environment; it never steps it.
 

@@ -134,7 +134,7 @@ pub enum EnvError {
     },
     /// A `gym:` environment asked of something that steps environments in Rust.
     #[error(
-        "{id} is a gymnasium environment, simulated by Python workers: use it with --backend farm"
+        "{id} is a gymnasium environment: only Python farm workers step it (train or eval it with --backend farm)"
     )]
     Foreign {
         /// The id asked for.

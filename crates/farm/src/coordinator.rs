@@ -684,6 +684,11 @@ impl Farm {
                 self.heard_now(&given);
             }
             if let Some(signal) = pegasus_core::stop_requested() {
+                // A request of a batch of its own with nothing in it: every worker drops
+                // what it still had of this one after its current piece, and waits.
+                self.stats.batches += 1;
+                let cancel = self.stats.batches;
+                let _ = self.publish(kind, cancel, level, scenarios, thetas, &[]);
                 return Err(FarmError::Interrupted(signal));
             }
             if outgoing.is_empty() {
@@ -888,7 +893,7 @@ mod tests {
         #[test]
         fn arbitrary_result_headers_are_accepted_only_where_they_fit(
             start in 0u64..40, end in 0u64..40, batch in 0u64..3,
-            header_rows in 0u64..6, numbers in 0usize..40, kind in 1u32..8,
+            header_rows in 0u64..6, numbers in 0usize..40, kind in 1u32..9,
             rows in 1usize..5, m in 1u64..40, level in 0u32..4,
         ) {
             let grid = Grid { level, m, end: m };

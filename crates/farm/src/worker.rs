@@ -341,7 +341,7 @@ fn receive_task(
             let task = pegasus_envs::build_task(&spec).map_err(|e| refuse(e.to_string()))?;
             if task.simulator().is_foreign() {
                 return Err(refuse(format!(
-                    "{} is stepped by Python workers (python -m pegasus_gym), not by pegasus",
+                    "{} is stepped by Python workers (python -m pegasus.gym), not by pegasus",
                     spec.env
                 )));
             }

@@ -104,6 +104,15 @@ impl BenchConfig {
         scenarios: usize,
         candidates: usize,
     ) -> Result<(TaskSpec, Vec<f64>), SessionError> {
+        if pegasus_core::is_foreign(env) {
+            return Err(SessionError::setting(
+                "--env",
+                format!(
+                    "{env}: pegasus bench measures the Rust simulators against each other; \
+                     `cargo bench --bench gym` measures Python workers"
+                ),
+            ));
+        }
         let what = format!("--scenarios {scenarios} × --candidates {candidates}");
         // A piece's numbers are what a thread or worker holds at a time.
         let held = scenarios.min(1 << pegasus_core::reduction::MAX_PIECE_LEVEL);

@@ -153,6 +153,16 @@ pub fn compare(
         ));
     }
     crate::spec::check_scenario_count("--heldout-scenarios", heldout.count)?;
+    if pegasus_core::is_foreign(&spec.env) && optimizers.contains(&OptimizerName::Reinforce) {
+        return Err(SessionError::setting(
+            "--optimizers",
+            format!(
+                "reinforce runs its episodes in this process, and {} runs in Python workers: \
+                 list the others (--optimizers fd,nelder-mead,cmaes,...)",
+                spec.env
+            ),
+        ));
+    }
     let mut evaluator = build_evaluator(spec, backend)?;
     let class = evaluator.task().policy().clone();
     let scaling = Scaling::for_run(settings, &class, evaluator.task().simulator());

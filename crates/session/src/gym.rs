@@ -1,6 +1,6 @@
 //! `gym:ID` environments: the Python side that steps them. The session asks the
 //! interpreter of `--python` for an environment's interface once, when it builds the
-//! task spec, and a farm starts `python -m pegasus_gym worker` in place of
+//! task spec, and a farm starts `python -m pegasus.gym worker` in place of
 //! `pegasus worker`.
 
 use std::ffi::OsString;
@@ -13,7 +13,7 @@ use crate::error::SessionError;
 
 /// The Python package's directory in this repository: put on the workers'
 /// `PYTHONPATH`, so that an interpreter with gymnasium and iceoryx2 needs no install
-/// of `pegasus_gym` itself.
+/// of `pegasus.gym` itself.
 const PACKAGE_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../python");
 
 /// The interpreter when neither `--python` nor `PEGASUS_PYTHON` names one.
@@ -22,14 +22,14 @@ pub const DEFAULT_PYTHON: &str = "python3";
 /// The command line of a Python farm worker: program, arguments before the run's
 /// address, and the environment it needs.
 pub fn worker_command(python: &Path) -> (PathBuf, Vec<OsString>, Vec<(OsString, OsString)>) {
-    let args = ["-m", "pegasus_gym", "worker"].map(OsString::from).to_vec();
+    let args = ["-m", "pegasus.gym", "worker"].map(OsString::from).to_vec();
     (python.to_path_buf(), args, python_env())
 }
 
 /// `PYTHONPATH` with the package's directory first (where it exists).
 fn python_env() -> Vec<(OsString, OsString)> {
     let dir = Path::new(PACKAGE_DIR);
-    if !dir.join("pegasus_gym").is_dir() {
+    if !dir.join("pegasus/gym").is_dir() {
         return Vec::new();
     }
     let mut path = OsString::from(dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf()));
@@ -54,7 +54,7 @@ pub fn describe(
     };
     let mut command = Command::new(python);
     command
-        .args(["-m", "pegasus_gym", "describe", "--env", gym_id])
+        .args(["-m", "pegasus.gym", "describe", "--env", gym_id])
         .envs(python_env())
         .stdin(Stdio::null());
     if let Some(config) = config {
@@ -73,7 +73,14 @@ pub fn describe(
             last.unwrap_or("it exited without saying why").trim()
         )));
     }
-    let spaces: ForeignSpaces = serde_json::from_slice(&output.stdout).map_err(|e| {
+    // The last line: an environment may print a banner of its own on import.
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("");
+    let spaces: ForeignSpaces = serde_json::from_str(line).map_err(|e| {
         fail(format!(
             "described {id} in a form pegasus cannot read ({e})"
         ))

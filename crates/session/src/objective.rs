@@ -51,6 +51,9 @@ pub struct FarmSettings {
     pub spin: Duration,
     /// The interpreter of Python workers (`gym:` environments).
     pub python: PathBuf,
+    /// The arguments that make `program` a worker, before the run's address
+    /// (`worker`; `-m pegasus.farm_worker` when `program` is a Python interpreter).
+    pub worker_args: Vec<std::ffi::OsString>,
 }
 
 /// The most threads or worker processes one backend may have.
@@ -99,6 +102,7 @@ impl FarmSettings {
             stall_timeout: Duration::from_secs_f64(Self::STALL_SECONDS),
             spin: Duration::from_micros(Self::SPIN_US),
             python: Self::default_python(),
+            worker_args: vec!["worker".into()],
         }
     }
 
@@ -185,12 +189,17 @@ pub fn build_evaluator(
     crate::limits::check_table_fits(rollouts, per_rollout, &what)?;
     let foreign = task.simulator().is_foreign();
     let evaluator: Box<dyn Evaluator> = match backend.kind {
-        BackendKind::Inproc if foreign => {
+        BackendKind::Inproc | BackendKind::Mpi if foreign => {
+            let name = if backend.kind == BackendKind::Mpi {
+                "mpi"
+            } else {
+                "inproc"
+            };
             return Err(SessionError::setting(
-                "--backend inproc",
+                "--backend",
                 format!(
-                    "cannot step {}: a gymnasium environment runs in Python workers, \
-                     so use --backend farm (with --workers W)",
+                    "{name} cannot evaluate {}: a gymnasium environment runs in Python \
+                     workers, on the farm backend only (--backend farm --workers W)",
                     spec.env
                 ),
             ));
@@ -204,7 +213,7 @@ pub fn build_evaluator(
             } else {
                 (
                     backend.farm.program.clone(),
-                    vec!["worker".into()],
+                    backend.farm.worker_args.clone(),
                     Vec::new(),
                 )
             };

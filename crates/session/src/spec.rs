@@ -91,6 +91,16 @@ pub fn build_spec(choice: &ObjectiveChoice<'_>) -> Result<(TaskSpec, Vec<f64>), 
             (PolicySpec { kind, bias, hidden }, None)
         }
     };
+    if spaces.is_some() && !matches!(policy.kind, PolicyKind::Linear | PolicyKind::Mlp) {
+        return Err(SessionError::setting(
+            "--policy-kind",
+            format!(
+                "{}: Python workers drive {} with linear and mlp policies only (a stochastic \
+                 policy draws from pegasus's policy stream, which they do not have)",
+                policy.kind, choice.env
+            ),
+        ));
+    }
     let spec = TaskSpec {
         env: choice.env.to_string(),
         env_config: choice.env_config.clone(),

@@ -14,6 +14,8 @@ MAX_MESSAGE = 240
 REVOKE = 1
 # The reduction's coarsest pieces (``MAX_PIECE_LEVEL`` in ``crates/core/src/reduction.rs``).
 MAX_PIECE_LEVEL = 14
+# The probe scenarios' seed (``PROBE_SEED`` in ``crates/farm/src/protocol.rs``).
+PROBE_SEED = 0x5EED_CAFE
 
 TASK = "pegasus-farm/task"
 REQUESTS = "pegasus-farm/requests"
@@ -131,7 +133,8 @@ class ResultHeader(ctypes.Structure):
 
 
 def layouts():
-    """Sizes, alignments and the offsets the Rust test pins, for the test suite."""
+    """Sizes, alignments, the offsets the Rust test pins and the shared constants,
+    for the test suite."""
     return {
         "TaskHeader": [ctypes.sizeof(TaskHeader), ctypes.alignment(TaskHeader)],
         "Assignment": [ctypes.sizeof(Assignment), ctypes.alignment(Assignment)],
@@ -142,4 +145,9 @@ def layouts():
         "ResultHeader.probe": ResultHeader.probe.offset,
         "ResultHeader.node_id": ResultHeader.node_id_low.offset,
         "ResultHeader.message": ResultHeader.message.offset,
+        "PROTOCOL_VERSION": PROTOCOL_VERSION,
+        "MAX_ASSIGNMENTS": MAX_ASSIGNMENTS,
+        "MAX_MESSAGE": MAX_MESSAGE,
+        "MAX_PIECE_LEVEL": MAX_PIECE_LEVEL,
+        "PROBE_SEED": PROBE_SEED,
     }

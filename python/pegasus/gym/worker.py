@@ -15,6 +15,7 @@ import json
 import os
 import shutil
 import signal
+import sys
 import time
 from collections import deque
 
@@ -29,7 +30,6 @@ HEARTBEAT = 0.1  # seconds between a computing worker's heartbeats
 IDLE_TICK = 0.1  # seconds between an idle worker's checks on its coordinator
 SEND_TIMEOUT = 5.0  # seconds a send may wait for room in the coordinator's buffer
 TASK_TIMEOUT = 30.0  # seconds to wait for the task after joining
-PROBE_SEED = 0x5EED_CAFE
 ANNOUNCE_VERSION_VAR = "PEGASUS_FARM_ANNOUNCE_VERSION"
 
 _stop = {"signal": None}
@@ -129,6 +129,7 @@ class Ports:
             .user_header(p.ResultHeader)
             .open()
         )
+        # The service objects must outlive their ports: kept here until close().
         self.services = [task, requests, results]
         self.task = task.subscriber_builder().create()
         self.requests = requests.subscriber_builder().create()
@@ -220,7 +221,7 @@ class Task:
     def __init__(self, spec):
         env_id = spec["env"]
         if not env_id.startswith("gym:"):
-            raise Refused(f"{env_id} is stepped by pegasus itself, not by pegasus_gym")
+            raise Refused(f"{env_id} is stepped by pegasus itself, not by pegasus.gym")
         try:
             self.env = make(env_id[len("gym:") :], spec.get("env_config"))
         except Exception as e:  # noqa: BLE001 - gymnasium's own errors, reported
@@ -253,7 +254,7 @@ class Task:
 
     def probe(self):
         theta = [(i + 1) / 100 for i in range(self.dim)]
-        return [self.episodes.run(theta, PROBE_SEED, False, j)[0] for j in range(2)]
+        return [self.episodes.run(theta, p.PROBE_SEED, False, j)[0] for j in range(2)]
 
 
 def _receive_task(ports, options):
@@ -302,12 +303,18 @@ def _check_request(kind, header, payload_len, dim):
             f"candidates of {header.dim}"
         )
     if header.piece_level > p.MAX_PIECE_LEVEL:
-        return f"pieces of level {header.piece_level} are coarser than the largest"
+        return (
+            f"pieces of level {header.piece_level} are coarser than the largest, "
+            f"{p.MAX_PIECE_LEVEL}"
+        )
     grid = (1 << header.piece_level) - 1
     for a in header.assignments[: min(header.assignment_count, p.MAX_ASSIGNMENTS)]:
         aligned = a.start & grid == 0 and (a.end & grid == 0 or a.end == header.scenario_count)
         if a.start >= a.end or a.end > header.scenario_count or not aligned:
-            return f"assignment {a.start}..{a.end} does not fit {header.scenario_count} scenarios"
+            return (
+                f"assignment {a.start}..{a.end} does not fit {header.scenario_count} "
+                f"scenarios in pieces of {grid + 1}"
+            )
     return None
 
 
@@ -348,6 +355,16 @@ def serve(options):
         return _serve(ports, options)
     except CoordinatorGone:
         return 1
+    except Exception as e:  # noqa: BLE001 - any failure reaches the coordinator as one line
+        line = f"{type(e).__name__}: {e}".splitlines()[0]
+        if ports is not None and ports.results is not None:
+            try:
+                ports.send_error(line)
+            except Exception:  # noqa: BLE001 - the coordinator sees the exit instead
+                pass
+        else:
+            print(f"pegasus.gym worker: {line}", file=sys.stderr)
+        return 2
     finally:
         if ports is not None:
             ports.close()

@@ -64,7 +64,23 @@ def interface_numbers(spaces):
 
 
 def describe(gym_id, env_config=None):
-    """The JSON line ``pegasus`` reads for ``--env gym:ID``."""
+    """The JSON line ``pegasus`` reads for ``--env gym:ID`` (the last line printed:
+    an environment may print banners of its own). The interpreter must also have the
+    bindings its workers will need."""
+    try:
+        import iceoryx2
+    except ImportError as e:
+        raise InterfaceError(f"this interpreter has no iceoryx2 bindings ({e}); pip install 'iceoryx2==0.10.*'") from e
+    version = getattr(iceoryx2, "__version__", None)
+    if version is None:
+        try:
+            from importlib.metadata import version as installed
+
+            version = installed("iceoryx2")
+        except Exception:  # noqa: BLE001 - no metadata: trust the import
+            version = "0.10"
+    if not str(version).startswith("0.10"):
+        raise InterfaceError(f"its iceoryx2 bindings are {version}; the farm speaks 0.10")
     env = make(gym_id, env_config)
     try:
         return json.dumps(spaces_of(env), allow_nan=False)

@@ -1,4 +1,4 @@
-"""``python -m pegasus_gym worker|describe|seeds``: the commands pegasus runs."""
+"""``python -m pegasus.gym worker|describe|seeds``: the commands pegasus runs."""
 
 import argparse
 import json
@@ -41,7 +41,7 @@ def _seeds(args):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="python -m pegasus_gym")
+    parser = argparse.ArgumentParser(prog="python -m pegasus.gym")
     commands = parser.add_subparsers(dest="command", required=True)
 
     worker = commands.add_parser("worker", help="a farm worker (started by pegasus)")
