@@ -380,11 +380,37 @@ fn resuming_a_finished_run_changes_nothing() {
     ];
     let first = run_json(&args);
     let files = |name: &str| std::fs::read(format!("{out}/{name}")).unwrap();
-    let (history, checkpoint, policy) = (
+    let (history, checkpoint, policy, csv) = (
         files("history.jsonl"),
         files("checkpoint.bin"),
         files("policy.json"),
+        files("history.csv"),
     );
+    // history.csv is the history row for line, under the first line's keys.
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&history)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let table = String::from_utf8(csv.clone()).unwrap();
+    let mut rows = table.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    assert_eq!(
+        header,
+        [
+            "batch_best",
+            "best",
+            "evaluations",
+            "iteration",
+            "note",
+            "seconds"
+        ]
+    );
+    let rows: Vec<&str> = rows.collect();
+    assert_eq!(rows.len(), lines.len());
+    for (row, line) in rows.iter().zip(&lines) {
+        let evaluations = row.split(',').nth(2).unwrap();
+        assert_eq!(evaluations, line["evaluations"].to_string(), "{row}");
+    }
     let mut resume = args.to_vec();
     resume.push("--resume");
     for _ in 0..2 {
@@ -395,6 +421,7 @@ fn resuming_a_finished_run_changes_nothing() {
             number(&first, "objective").to_bits()
         );
         assert_eq!(files("history.jsonl"), history);
+        assert_eq!(files("history.csv"), csv);
         assert_eq!(files("checkpoint.bin"), checkpoint);
         assert_eq!(files("policy.json"), policy);
     }

@@ -47,6 +47,7 @@ mod error;
 mod eval;
 mod exit;
 mod gym;
+mod history_csv;
 mod human;
 mod landscape;
 mod limits;

@@ -41,6 +41,8 @@ pub struct Trained {
 pub struct RunDir {
     history_path: PathBuf,
     history: BufWriter<File>,
+    /// `history.csv`, row for line.
+    csv: crate::history_csv::CsvHistory,
     checkpoint: PathBuf,
     identity: String,
     progress: bool,
@@ -113,8 +115,10 @@ impl RunDir {
             .map_err(SessionError::io("write", &history_path))?;
         file.write_all(kept.as_bytes())
             .map_err(SessionError::io("write", &history_path))?;
+        let csv = crate::history_csv::CsvHistory::create(dir, &kept)?;
         Ok(RunDir {
             history: BufWriter::new(file),
+            csv,
             history_path,
             checkpoint: dir.join(Self::CHECKPOINT),
             identity,
@@ -135,11 +139,12 @@ impl RunDir {
         self.progress
     }
 
-    /// Appends one line to the history, flushed.
+    /// Appends one line to the history (and its row to `history.csv`), flushed.
     pub fn append(&mut self, line: &serde_json::Value) -> Result<(), SessionError> {
         writeln!(self.history, "{line}")
             .and_then(|()| self.history.flush())
-            .map_err(SessionError::io("write", &self.history_path))
+            .map_err(SessionError::io("write", &self.history_path))?;
+        self.csv.append(line)
     }
 
     /// Records a batch: its history line, then the checkpoint after it.

@@ -111,9 +111,10 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), SessionError> {
 }
 
 /// The files a run writes into its directory.
-pub const RUN_FILES: [&str; 6] = [
+pub const RUN_FILES: [&str; 7] = [
     "task.json",
     RunDir::HISTORY,
+    crate::history_csv::CsvHistory::FILE,
     RunDir::CHECKPOINT,
     RunDir::BEST_POLICY,
     "policy.json",
@@ -157,7 +158,7 @@ fn claim_run_dir(out: &Path, replaced: &[PathBuf]) -> Result<(), SessionError> {
 }
 
 /// Runs `config` to the end and writes the run directory: `task.json`,
-/// `history.jsonl`, `checkpoint.bin`, `policy.json` and `summary.json`.
+/// `history.jsonl` and `history.csv`, `checkpoint.bin`, `policy.json` and `summary.json`.
 pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
     let out = &config.out;
     let replaced = other_run_files(out, config.resume, config.overwrite)?;
