@@ -330,6 +330,10 @@ pub struct TrainArgs {
     /// (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// TOML file of these flags by their long names (`scenarios = 64`); flags given
+    /// beside it override it. A run writes the flags it ran with to DIR/config.toml.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
     /// Continue the run whose checkpoint.bin is in --out (same arguments otherwise).
     #[arg(long, conflicts_with = "overwrite")]
     pub resume: bool,

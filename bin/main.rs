@@ -3,6 +3,7 @@
 mod args;
 mod commands;
 mod config;
+mod config_file;
 
 use std::process::ExitCode;
 
@@ -11,10 +12,26 @@ use args::{Cli, Command, SimCommand};
 fn main() -> ExitCode {
     // Negative numbers are values: `--seed -1` is refused as a seed, not as a flag.
     let command = <Cli as clap::CommandFactory>::command()
-        .mut_subcommands(|c| c.allow_negative_numbers(true));
-    let parsed = command
-        .try_get_matches()
-        .and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m));
+        .mut_subcommands(|c| c.allow_negative_numbers(true))
+        // A flag beside `--config` overrides the file's, which go first.
+        .mut_subcommand("train", |c| c.args_override_self(true));
+    let train = command
+        .find_subcommand("train")
+        .cloned()
+        .unwrap_or_default();
+    let args = match config_file::expand(std::env::args_os().collect(), &train) {
+        Ok(args) => args,
+        Err(err) => {
+            eprintln!("error: {}", pegasus_session::one_line(err.as_ref()));
+            return ExitCode::from(2);
+        }
+    };
+    let matches = command.try_get_matches_from(args);
+    let train_matches = matches
+        .as_ref()
+        .ok()
+        .and_then(|m| m.subcommand_matches("train").cloned());
+    let parsed = matches.and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m));
     let cli = match parsed {
         Ok(cli) => cli,
         Err(err) if !err.use_stderr() => {
@@ -39,7 +56,14 @@ fn main() -> ExitCode {
         command.backend(),
         cleans_up,
         || config::mpi_backend(command),
-        || dispatch(command),
+        || {
+            dispatch(command)?;
+            // A finished run records the flags it ran with, to be run again.
+            if let (Command::Train(args), Some(matches)) = (command, &train_matches) {
+                config_file::write_resolved(&args.out.join("config.toml"), &train, matches)?;
+            }
+            anyhow::Ok(())
+        },
     ))
 }
 

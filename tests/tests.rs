@@ -5,6 +5,7 @@ mod common;
 mod checkpoints;
 mod cli_errors;
 mod commands;
+mod config_files;
 mod conformance;
 mod determinism;
 mod farm;

@@ -111,8 +111,9 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), SessionError> {
 }
 
 /// The files a run writes into its directory.
-pub const RUN_FILES: [&str; 7] = [
+pub const RUN_FILES: [&str; 8] = [
     "task.json",
+    "config.toml",
     RunDir::HISTORY,
     crate::history_csv::CsvHistory::FILE,
     RunDir::CHECKPOINT,
