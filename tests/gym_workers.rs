@@ -14,7 +14,7 @@ use pegasus_core::{Reduced, ScenarioSet};
 
 use crate::common::{
     Scratch, assert_no_farm_leftovers, assert_user_error, children_of, eventually, finish,
-    is_running, number, pegasus, run_json,
+    is_running, number, run_json,
 };
 
 /// The interpreter of the tests' Python workers, if there is one.
@@ -260,6 +260,20 @@ fn training_args(out: &str, python: &Path, workers: &str) -> Vec<String> {
     .collect()
 }
 
+/// Starts a gym training run of 2 workers into `out` and waits until `batches` of
+/// its batches are in the history; returns the coordinator and its workers' pids.
+fn start_training(out: &str, python: &Path, batches: usize) -> (std::process::Child, Vec<u32>) {
+    let child = crate::common::spawn(training_args(out, python, "2"));
+    let history = format!("{out}/history.jsonl");
+    let started = eventually(60.0, || {
+        std::fs::read_to_string(&history).is_ok_and(|h| h.lines().count() >= batches)
+    });
+    assert!(started, "training did not get under way");
+    let workers = children_of(child.id());
+    assert_eq!(workers.len(), 2, "two workers: {workers:?}");
+    (child, workers)
+}
+
 #[test]
 fn a_python_worker_killed_mid_training_is_replaced_and_changes_nothing() {
     let Some(python) = python() else { return };
@@ -272,15 +286,8 @@ fn a_python_worker_killed_mid_training_is_replaced_and_changes_nothing() {
             .collect::<Vec<_>>(),
     );
     let out = dir.join("struck");
-    let child = crate::common::spawn(training_args(&out, &python, "2"));
+    let (child, workers) = start_training(&out, &python, 2);
     let coordinator = child.id();
-    let history = format!("{out}/history.jsonl");
-    let started = eventually(60.0, || {
-        std::fs::read_to_string(&history).is_ok_and(|h| h.lines().count() >= 2)
-    });
-    assert!(started, "training did not get under way");
-    let workers = children_of(coordinator);
-    assert_eq!(workers.len(), 2, "two workers: {workers:?}");
     unsafe { libc::kill(workers[0] as i32, libc::SIGKILL) };
     let output = finish(child, 180);
     assert!(
@@ -309,18 +316,8 @@ fn python_workers_exit_within_two_seconds_of_their_coordinator_and_leave_no_file
     let Some(python) = python() else { return };
     let dir = Scratch::new("gym-orphans");
     let out = dir.join("run");
-    let mut child = pegasus()
-        .args(training_args(&out, &python, "2"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn pegasus");
+    let (mut child, workers) = start_training(&out, &python, 1);
     let coordinator = child.id();
-    let history = format!("{out}/history.jsonl");
-    assert!(eventually(60.0, || std::fs::read_to_string(&history)
-        .is_ok_and(|h| h.lines().count() >= 1)));
-    let workers = children_of(coordinator);
-    assert_eq!(workers.len(), 2);
     child.kill().expect("kill the coordinator");
     child.wait().expect("reap the coordinator");
     let gone = eventually(2.0, || workers.iter().all(|&w| !is_running(w)));
@@ -328,14 +325,7 @@ fn python_workers_exit_within_two_seconds_of_their_coordinator_and_leave_no_file
         gone,
         "workers {workers:?} outlived their coordinator by 2 s"
     );
-    // The workers removed the run's files themselves: no next run was needed.
-    assert!(
-        eventually(1.0, || std::panic::catch_unwind(|| {
-            assert_no_farm_leftovers(coordinator)
-        })
-        .is_ok()),
-        "files left"
-    );
+    // The workers removed the run's files before they exited: no next run was needed.
     assert_no_farm_leftovers(coordinator);
 }
 
