@@ -150,7 +150,8 @@ fn main() {
             out: out.clone(),
             resume: false,
             overwrite: true,
-            progress: false,
+            progress: pegasus_session::ProgressMode::Quiet,
+            flags: Vec::new(),
         })
         .expect("a run");
         let seconds = started.elapsed().as_secs_f64();

@@ -6,7 +6,9 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 use pegasus_core::PolicyKind;
 use pegasus_optim::RestartScheme;
-use pegasus_session::{BackendKind, FarmSettings, Hyperparameters, OptimizerName, PolicyChoice};
+use pegasus_session::{
+    BackendKind, FarmSettings, Hyperparameters, OptimizerName, PolicyChoice, ProgressMode,
+};
 
 /// PEGASUS policy search: fix the simulator's random numbers in advance, then optimize
 /// the now-deterministic averaged payoff, in process or on a farm of worker processes.
@@ -57,6 +59,10 @@ pub enum Command {
     #[command(after_help = "Example:\n  \
         pegasus landscape --env lqg --scenarios 20 --seed 1 --from run/policy.json --svg line.svg")]
     Landscape(LandscapeArgs),
+    /// Draw a finished run's plots and page again: DIR/curve.svg, DIR/heldout.svg and
+    /// DIR/report.html (train draws them at the end of every run).
+    #[command(after_help = "Example:\n  pegasus plot run")]
+    Plot(PlotArgs),
 }
 
 impl Command {
@@ -176,6 +182,8 @@ pub struct EvalArgs {
     /// its last reward.
     #[arg(long, requires = "json")]
     pub episodes: bool,
+    #[command(flatten)]
+    pub show: ShowArgs,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -353,12 +361,42 @@ pub struct TrainArgs {
     /// Held-out scenarios for the final report (from the same seed, disjoint).
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count, allow_negative_numbers = true)]
     pub heldout_scenarios: usize,
-    /// Print a line per batch on stderr.
-    #[arg(long)]
-    pub progress: bool,
+    #[command(flatten)]
+    pub show: ShowArgs,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+}
+
+/// How a long command shows its progress on stderr.
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    /// auto: a bar on a terminal, a line per batch otherwise; plain: a line per batch;
+    /// none: nothing (`--progress` alone: plain).
+    #[arg(long, value_name = "HOW", default_value = "auto", num_args = 0..=1, default_missing_value = "plain", value_parser = progress_mode())]
+    pub progress: ProgressMode,
+    /// Print nothing but errors: no progress, no warnings, no result on stdout.
+    #[arg(long, short, conflicts_with = "json")]
+    pub quiet: bool,
+}
+
+impl ShowArgs {
+    /// The progress mode, `--quiet` winning.
+    pub fn mode(&self) -> ProgressMode {
+        if self.quiet {
+            ProgressMode::Quiet
+        } else {
+            self.progress
+        }
+    }
+}
+
+fn progress_mode() -> impl TypedValueParser<Value = ProgressMode> {
+    PossibleValuesParser::new(["auto", "plain", "none"]).map(|name| match name.as_str() {
+        "plain" => ProgressMode::Plain,
+        "none" => ProgressMode::Quiet,
+        _ => ProgressMode::Auto,
+    })
 }
 
 #[derive(Debug, Args)]
@@ -383,6 +421,11 @@ pub struct CompareArgs {
     /// Held-out scenarios for the report.
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count)]
     pub heldout_scenarios: usize,
+    /// Draw the optimizers' learning curves (best V̂ against rollouts) to this SVG.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+    #[command(flatten)]
+    pub show: ShowArgs,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -460,6 +503,8 @@ pub struct BenchArgs {
     /// mpi: threads or farm workers per rank.
     #[arg(long, value_name = "W", default_value_t = 1, value_parser = positive_count)]
     pub workers: usize,
+    #[command(flatten)]
+    pub show: ShowArgs,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -488,6 +533,16 @@ pub struct LqgOptimumArgs {
     /// A linear policy without bias (u = W·x̂) whose exact average cost to report.
     #[arg(long, value_name = "FILE")]
     pub policy: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The run directory (train --out).
+    #[arg(value_name = "DIR")]
+    pub dir: PathBuf,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,

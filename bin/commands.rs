@@ -4,10 +4,11 @@
 use anyhow::{Context, Result};
 use pegasus_core::{PolicyKind, ScenarioSet, Split};
 use pegasus_farm::WorkerOptions;
-use pegasus_session::{BackendKind, BenchConfig, PolicyChoice, TrainConfig};
+use pegasus_session::{BackendKind, BenchConfig, FlagValue, PolicyChoice, TrainConfig};
 
 use crate::args::{
-    BenchArgs, CompareArgs, EnvArgs, EvalArgs, LandscapeArgs, LqgOptimumArgs, TrainArgs, WorkerArgs,
+    BenchArgs, CompareArgs, EnvArgs, EvalArgs, LandscapeArgs, LqgOptimumArgs, PlotArgs, ShowArgs,
+    TrainArgs, WorkerArgs,
 };
 use crate::config;
 
@@ -21,6 +22,18 @@ const LINEAR: PolicyChoice<'static> = PolicyChoice::Class {
 /// Prints `report` as JSON or for people.
 fn show<T: serde::Serialize + std::fmt::Display>(report: &T, as_json: bool) -> Result<()> {
     Ok(pegasus_session::show(report, as_json)?)
+}
+
+/// Prints `report` unless `--quiet`.
+fn show_unless_quiet<T: serde::Serialize + std::fmt::Display>(
+    report: &T,
+    as_json: bool,
+    show_args: &ShowArgs,
+) -> Result<()> {
+    match show_args.quiet {
+        true => Ok(()),
+        false => show(report, as_json),
+    }
 }
 
 pub fn envs(as_json: bool) -> Result<()> {
@@ -49,12 +62,15 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     };
     let backend = config::backend(&args.objective)?;
     let (payoffs, episodes) = (args.payoffs, args.episodes);
-    let report =
-        pegasus_session::evaluate_policy(&spec, &backend, &theta, &scenarios, payoffs, episodes)?;
-    show(&report, args.json)
+    let progress = args.show.mode();
+    let report = pegasus_session::evaluate_policy(
+        &spec, &backend, &theta, &scenarios, payoffs, episodes, progress,
+    )?;
+    show_unless_quiet(&report, args.json, &args.show)
 }
 
-pub fn train(args: &TrainArgs) -> Result<()> {
+/// `flags`: what `train` was given, for the run's `config.toml`.
+pub fn train(args: &TrainArgs, flags: Vec<(String, FlagValue)>) -> Result<()> {
     let class = args.policy.choice();
     let (spec, start) = config::objective(&args.objective, args.init.as_deref(), class)?;
     let summary = pegasus_session::train(&TrainConfig {
@@ -68,9 +84,10 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         out: args.out.clone(),
         resume: args.resume,
         overwrite: args.overwrite,
-        progress: args.progress,
+        progress: args.show.mode(),
+        flags,
     })?;
-    show(&summary, args.json)
+    show_unless_quiet(&summary, args.json, &args.show)
 }
 
 pub fn compare(args: &CompareArgs) -> Result<()> {
@@ -83,8 +100,14 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
         &config::hyperparameters(&args.search),
         args.rollouts,
         args.heldout_scenarios,
+        args.show.mode(),
+        args.svg.as_deref(),
     )?;
-    show(&comparison, args.json)
+    show_unless_quiet(&comparison, args.json, &args.show)
+}
+
+pub fn plot(args: &PlotArgs) -> Result<()> {
+    show(&pegasus_session::plot_run(&args.dir)?, args.json)
 }
 
 pub fn landscape(args: &LandscapeArgs) -> Result<()> {
@@ -115,8 +138,9 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         round_trips: args.round_trips,
         farm: pegasus_session::FarmSettings::new(std::env::current_exe()?),
         mpi: (args.backend == BackendKind::Mpi).then_some((args.local, args.workers)),
+        progress: args.show.mode(),
     })?;
-    show(&report, args.json)
+    show_unless_quiet(&report, args.json, &args.show)
 }
 
 pub fn lqg_optimum(args: &LqgOptimumArgs) -> Result<()> {

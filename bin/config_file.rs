@@ -1,7 +1,7 @@
 //! `train --config FILE` on the command line: the file's flags (read by
 //! `pegasus_session::flags_of_file`) go right after `train`, before those typed beside
-//! it, which win (`train` parses with `args_override_self`); a finished run's flags,
-//! defaults included, go to `RUN_DIR/config.toml`.
+//! it, which win (`train` parses with `args_override_self`); a run's flags,
+//! defaults included, go to `RUN_DIR/config.toml` (written by the session).
 
 use std::ffi::OsString;
 use std::path::Path;
@@ -44,12 +44,12 @@ fn config_path(args: &[OsString]) -> Option<OsString> {
     None
 }
 
-/// Writes the flags `matches` ran `train` with to `path`.
-pub fn write_resolved(path: &Path, train: &clap::Command, matches: &ArgMatches) -> Result<()> {
+/// The flags `matches` gave `train`, defaults included, by long name.
+pub fn resolved(train: &clap::Command, matches: &ArgMatches) -> Vec<(String, FlagValue)> {
     // Built, so that every argument knows how many values it takes.
     let mut train = train.clone();
     train.build();
-    let flags: Vec<(String, FlagValue)> = (train.get_arguments())
+    (train.get_arguments())
         .filter_map(|arg| {
             let long = arg.get_long().filter(|l| !NOT_IN_CONFIG.contains(l))?;
             let raw = matches.get_raw(arg.get_id().as_str())?;
@@ -61,6 +61,5 @@ pub fn write_resolved(path: &Path, train: &clap::Command, matches: &ArgMatches) 
             };
             Some((long.to_string(), value))
         })
-        .collect();
-    Ok(pegasus_session::write_config(path, &flags)?)
+        .collect()
 }

@@ -57,27 +57,30 @@ fn main() -> ExitCode {
         cleans_up,
         || config::mpi_backend(command),
         || {
-            dispatch(command)?;
-            // A finished run records the flags it ran with, to be run again.
-            if let (Command::Train(args), Some(matches)) = (command, &train_matches) {
-                config_file::write_resolved(&args.out.join("config.toml"), &train, matches)?;
-            }
-            anyhow::Ok(())
+            // A run records the flags it ran with, to be run again.
+            let train_flags = (train_matches.as_ref())
+                .map(|matches| config_file::resolved(&train, matches))
+                .unwrap_or_default();
+            dispatch(command, train_flags)
         },
     ))
 }
 
-fn dispatch(command: &Command) -> anyhow::Result<()> {
+fn dispatch(
+    command: &Command,
+    train_flags: Vec<(String, pegasus_session::FlagValue)>,
+) -> anyhow::Result<()> {
     match command {
         Command::Envs { json } => commands::envs(*json),
         Command::Sim(SimCommand::Step { env }) => commands::sim_step(env),
         Command::Eval(args) => commands::eval(args),
-        Command::Train(args) => commands::train(args),
+        Command::Train(args) => commands::train(args, train_flags),
         Command::Compare(args) => commands::compare(args),
         Command::Landscape(args) => commands::landscape(args),
         Command::Worker(args) => commands::worker(args),
         Command::Bench(args) => commands::bench(args),
         Command::LqgOptimum(args) => commands::lqg_optimum(args),
+        Command::Plot(args) => commands::plot(args),
     }
 }
 

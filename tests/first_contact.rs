@@ -124,7 +124,7 @@ fn a_used_run_dir_is_refused_unchanged_unless_overwritten() {
     let before = snapshot(&out);
     assert_user_error(
         run(&train_args(&out, "cmaes", &[])),
-        "holds another run (task.json, config.toml, history.jsonl, history.csv, checkpoint.bin, best_policy.json, policy.json, summary.json): continue it with --resume, replace it with --overwrite, or choose another --out",
+        "holds another run (task.json, config.toml, history.jsonl, history.csv, checkpoint.bin, best_policy.json, policy.json, summary.json, curve.svg, heldout.svg, report.html): continue it with --resume, replace it with --overwrite, or choose another --out",
     );
     assert_eq!(
         snapshot(&out),

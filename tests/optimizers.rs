@@ -310,7 +310,8 @@ fn the_landscape_is_a_curve_on_fixed_scenarios_and_a_cloud_on_fresh_ones() {
     );
     let drawing = std::fs::read_to_string(&svg).unwrap();
     assert!(drawing.starts_with("<svg") && drawing.contains("<polyline"));
-    assert_eq!(drawing.matches("<circle").count(), 15);
+    // A dot per fresh estimate, and one in the legend.
+    assert_eq!(drawing.matches("<circle").count(), 15 + 1);
 }
 
 /// Issue 11's classic-control rows at a reduced budget, each on the defaults (fd,

@@ -56,8 +56,9 @@ fn stops_cleanly_on(signal: i32, exit_code: i32, name: &str) {
     let output = finish(child, 30);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(exit_code), "{stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-    assert!(stderr.contains(&format!("stopped by {name}")), "{stderr}");
+    let said = crate::common::said_besides_progress(&stderr);
+    assert_eq!(said.len(), 1, "{stderr}");
+    assert!(said[0].contains(&format!("stopped by {name}")), "{stderr}");
     assert!(
         !std::path::Path::new(&format!("{out}/policy.json")).exists(),
         "it stopped mid-run"

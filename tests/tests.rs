@@ -2,6 +2,7 @@
 
 mod common;
 
+mod artifacts;
 mod checkpoints;
 mod cli_errors;
 mod commands;
@@ -17,6 +18,7 @@ mod lqg;
 #[cfg(feature = "mpi")]
 mod mpi_faults;
 mod optimizers;
+mod progress;
 mod reference_fixtures;
 mod signals;
 mod trained;

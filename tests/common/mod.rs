@@ -56,7 +56,8 @@ pub fn run_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
 }
 
-/// Asserts a failed run whose stderr is a single line containing `needle`.
+/// Asserts a failed run whose stderr is a single line containing `needle`, after the
+/// progress lines of the batches it ran, if any.
 pub fn assert_user_error(output: Output, needle: &str) {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(
@@ -64,8 +65,17 @@ pub fn assert_user_error(output: Output, needle: &str) {
         "expected failure, stderr: {stderr}"
     );
     assert!(!stderr.contains("panicked"), "a panic: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
-    assert!(stderr.contains(needle), "`{needle}` not in: {stderr}");
+    let said = said_besides_progress(&stderr);
+    assert_eq!(said.len(), 1, "one line: {stderr}");
+    assert!(said[0].contains(needle), "`{needle}` not in: {stderr}");
+}
+
+/// The lines of `stderr` that are not progress lines (`batch …`, reinforce's
+/// `update …`), which a run off a terminal prints as it goes.
+pub fn said_besides_progress(stderr: &str) -> Vec<&str> {
+    (stderr.lines())
+        .filter(|line| !line.starts_with("batch ") && !line.starts_with("update "))
+        .collect()
 }
 
 /// A number of a JSON object as f64 (exact: serde_json parses with float_roundtrip).

@@ -32,6 +32,8 @@ pub struct BenchConfig {
     /// The MPI ranks to measure too (under mpirun): each rank's local backend and
     /// its threads or processes.
     pub mpi: Option<(BackendKind, usize)>,
+    /// How progress is shown: a batch is a step.
+    pub progress: crate::progress::ProgressMode,
 }
 
 /// One backend's figures.
@@ -241,21 +243,49 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
         })
         .collect::<Result<Vec<_>, SessionError>>()?;
 
+    let batches = contenders.len() * (config.repeats + 1);
+    let dim = contenders[0].evaluator.task().dim().max(1);
+    let rollouts = (scenarios.count * config.thetas.len() / dim) as u64;
+    let mut view =
+        crate::progress::ProgressView::new(config.progress, batches as u64, "batches", rollouts);
+    let mut done = 0;
+    let mut tick =
+        |view: &mut crate::progress::ProgressView, name: &str, workers: usize, seconds: f64| {
+            done += 1;
+            view.advance(
+                done,
+                format_args!("batch {done:>4}/{batches}  {name} ×{workers}  {seconds:.4} s"),
+                |rate| format!("{name} ×{workers}  {rate} rollouts/s"),
+            );
+        };
     let warm = contenders[0]
         .evaluator
         .evaluate(&scenarios, &config.thetas)?;
     let reference = warm.values().map_err(SessionError::Undefined)?.to_vec();
     let steps_per_batch = warm.steps();
     let mut identical = vec![true; contenders.len()];
-    for (c, contender) in contenders.iter_mut().enumerate().skip(1) {
-        let values = contender.evaluator.evaluate(&scenarios, &config.thetas)?;
-        identical[c] &= values.values().is_ok_and(|v| same_bits(v, &reference));
+    for (c, contender) in contenders.iter_mut().enumerate() {
+        let started = Instant::now();
+        if c > 0 {
+            let values = contender.evaluator.evaluate(&scenarios, &config.thetas)?;
+            identical[c] &= values.values().is_ok_and(|v| same_bits(v, &reference));
+        }
+        let info = contender.evaluator.backend();
+        tick(
+            &mut view,
+            info.name,
+            info.workers,
+            started.elapsed().as_secs_f64(),
+        );
     }
     for _ in 0..config.repeats {
         for (c, contender) in contenders.iter_mut().enumerate() {
             let started = Instant::now();
             let evaluation = contender.evaluator.evaluate(&scenarios, &config.thetas)?;
-            contender.times.push(started.elapsed().as_secs_f64());
+            let seconds = started.elapsed().as_secs_f64();
+            contender.times.push(seconds);
+            let info = contender.evaluator.backend();
+            tick(&mut view, info.name, info.workers, seconds);
             identical[c] &= evaluation.values().is_ok_and(|v| same_bits(v, &reference));
             if let Some(timing) = contender.evaluator.last_timing() {
                 let overhead = timing.wall.saturating_sub(timing.compute);
@@ -264,6 +294,7 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
             }
         }
     }
+    drop(view);
     if identical.iter().any(|same| !same) {
         return Err(SessionError::setting(
             "bench",
@@ -288,7 +319,6 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
             }
         })
         .collect();
-    let dim = contenders[0].evaluator.task().dim();
     drop(contenders);
     let (serial, threads) = (rows[0].steps_per_second, rows[1].steps_per_second);
     for row in &mut rows {

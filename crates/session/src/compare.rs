@@ -9,6 +9,7 @@ use serde::Serialize;
 use crate::error::SessionError;
 use crate::objective::{BackendSpec, build_evaluator};
 use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
+use crate::progress::{ProgressMode, ProgressView};
 use crate::reinforce::reinforce;
 use crate::run::{optimize, report};
 use crate::scaling::Scaling;
@@ -36,6 +37,9 @@ pub struct CompareRow {
     pub stop: String,
     /// The policy it found.
     pub policy: PolicyFile,
+    /// (rollouts, best training V̂; reinforce: mean return) after each batch.
+    #[serde(skip)]
+    pub curve: Vec<(usize, f64)>,
 }
 
 /// A comparison, as `compare --json` prints it.
@@ -115,6 +119,28 @@ impl std::fmt::Display for Comparison {
     }
 }
 
+impl Comparison {
+    /// The rows' learning curves against rollouts, with their held-out V̂, as SVG.
+    pub fn svg(&self) -> Result<String, pegasus_report::PlotError> {
+        let curves: Vec<Vec<(f64, f64)>> = (self.results.iter())
+            .map(|row| row.curve.iter().map(|&(r, v)| (r as f64, v)).collect())
+            .collect();
+        let runs: Vec<pegasus_report::ComparedRun<'_>> = (self.results.iter())
+            .zip(&curves)
+            .map(|(row, curve)| pegasus_report::ComparedRun {
+                name: row.optimizer.name(),
+                curve,
+                heldout: row.heldout_objective,
+            })
+            .collect();
+        let title = format!(
+            "{}: {} rollouts each, m = {} (reinforce: fresh episodes)",
+            self.env, self.rollout_budget, self.scenarios
+        );
+        pegasus_report::comparison(&title, &runs)
+    }
+}
+
 /// A budget error of one optimizer, in the terms of `compare`'s own flag.
 fn rollouts_too_few(e: SessionError, which: OptimizerName, rollouts: usize) -> SessionError {
     match e {
@@ -132,7 +158,8 @@ fn rollouts_too_few(e: SessionError, which: OptimizerName, rollouts: usize) -> S
 
 /// Runs each of `optimizers` from `start` with `rollouts` rollouts (PEGASUS ones:
 /// `rollouts / m` evaluations), and reports each on `heldout_scenarios` held-out
-/// scenarios.
+/// scenarios, showing its progress as `progress` says; their learning curves drawn to
+/// `svg` if given.
 #[allow(clippy::too_many_arguments)]
 pub fn compare(
     spec: &TaskSpec,
@@ -142,6 +169,8 @@ pub fn compare(
     settings: &Hyperparameters,
     rollouts: usize,
     heldout_scenarios: usize,
+    progress: ProgressMode,
+    svg: Option<&std::path::Path>,
 ) -> Result<Comparison, SessionError> {
     let training = spec.scenarios;
     let m = training.count;
@@ -167,11 +196,23 @@ pub fn compare(
     let class = evaluator.task().policy().clone();
     let scaling = Scaling::for_run(settings, &class, evaluator.task().simulator());
     let mut rows = Vec::with_capacity(optimizers.len());
-    for &which in optimizers {
+    let total = (rollouts * optimizers.len()) as u64;
+    let mut view = ProgressView::new(progress, total, "rollouts", 1);
+    for (i, &which) in optimizers.iter().enumerate() {
         let started = Instant::now();
+        let base = (i * rollouts) as u64;
         let trained = if which == OptimizerName::Reinforce {
-            reinforce(spec, start, settings, rollouts, training.seed, None)
-                .map_err(|e| rollouts_too_few(e, which, rollouts))?
+            view.start_part(which.name(), base, 1);
+            reinforce(
+                spec,
+                start,
+                settings,
+                rollouts,
+                training.seed,
+                None,
+                &mut view,
+            )
+            .map_err(|e| rollouts_too_few(e, which, rollouts))?
         } else {
             let budget = rollouts / m;
             let optimizer = build_optimizer(
@@ -183,6 +224,7 @@ pub fn compare(
                 training.seed,
             )?;
             let state = RunState::new();
+            view.start_part(which.name(), base, m as u64);
             optimize(
                 evaluator.as_mut(),
                 &training,
@@ -192,6 +234,7 @@ pub fn compare(
                 0,
                 budget,
                 None,
+                &mut view,
             )
             .map_err(|e| rollouts_too_few(e, which, rollouts))?
         };
@@ -207,14 +250,20 @@ pub fn compare(
             seconds: started.elapsed().as_secs_f64(),
             stop: trained.stop,
             policy: trained.class.to_file(&trained.theta, &spec.env),
+            curve: trained.curve,
         });
     }
-    Ok(Comparison {
+    drop(view);
+    let comparison = Comparison {
         env: spec.env.clone(),
         scenarios: m,
         seed: training.seed,
         heldout_scenarios,
         rollout_budget: rollouts,
         results: rows,
-    })
+    };
+    if let Some(path) = svg {
+        crate::landscape::write_svg(path, comparison.svg())?;
+    }
+    Ok(comparison)
 }

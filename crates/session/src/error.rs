@@ -136,6 +136,22 @@ pub enum SessionError {
     /// A checkpoint could not be used.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
+    /// A plot could not be drawn.
+    #[error("cannot draw {}: {source}", path.display())]
+    Plot {
+        /// The file it was for.
+        path: PathBuf,
+        /// Why.
+        source: pegasus_report::PlotError,
+    },
+    /// A directory that holds no finished run.
+    #[error("{} holds no finished run: {problem}", dir.display())]
+    NotARun {
+        /// The directory.
+        dir: PathBuf,
+        /// What is missing or wrong.
+        problem: String,
+    },
 }
 
 impl SessionError {

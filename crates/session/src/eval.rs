@@ -92,6 +92,7 @@ pub fn evaluate_policy(
     scenarios: &ScenarioSet,
     want_payoffs: bool,
     want_episodes: bool,
+    progress: crate::progress::ProgressMode,
 ) -> Result<EvalReport, SessionError> {
     if (want_payoffs || want_episodes) && pegasus_core::is_foreign(&spec.env) {
         let flag = if want_payoffs {
@@ -108,9 +109,12 @@ pub fn evaluate_policy(
         ));
     }
     let mut evaluator = build_evaluator(spec, backend)?;
+    let what = format!("evaluating {} on {scenarios}", spec.env);
+    let spinner = crate::progress::ProgressView::spinner(progress, what);
     let started = Instant::now();
     let evaluation = evaluator.evaluate(scenarios, theta)?;
     let seconds = started.elapsed().as_secs_f64();
+    drop(spinner);
     let objective = evaluation.values().map_err(SessionError::Undefined)?[0];
     let per_scenario = |episodes| PerScenario {
         task: evaluator.task().clone(),
@@ -162,19 +166,30 @@ const WINDOW: usize = 4096;
 
 impl PerScenario {
     fn for_each(&self, visit: &mut dyn FnMut(&pegasus_core::Episode)) {
-        let mut window = Vec::with_capacity(WINDOW);
-        for start in (0..self.scenarios.count).step_by(WINDOW) {
-            let end = (start + WINDOW).min(self.scenarios.count);
-            window.clear();
-            self.task.episodes(
-                &self.scenarios,
-                &self.theta,
-                start..end,
-                &mut |_, _| {},
-                &mut |_, episode| window.push(episode),
-            );
-            window.iter().for_each(&mut *visit);
-        }
+        each_episode(&self.task, &self.scenarios, &self.theta, visit);
+    }
+}
+
+/// Visits the episode of θ on every scenario in order, a window at a time, so that
+/// memory stays flat whatever the scenario count.
+pub(crate) fn each_episode(
+    task: &pegasus_core::Task,
+    scenarios: &ScenarioSet,
+    theta: &[f64],
+    visit: &mut dyn FnMut(&pegasus_core::Episode),
+) {
+    let mut window = Vec::with_capacity(WINDOW.min(scenarios.count));
+    for start in (0..scenarios.count).step_by(WINDOW) {
+        let end = (start + WINDOW).min(scenarios.count);
+        window.clear();
+        task.episodes(
+            scenarios,
+            theta,
+            start..end,
+            &mut |_, _| {},
+            &mut |_, episode| window.push(episode),
+        );
+        window.iter().for_each(&mut *visit);
     }
 }
 

@@ -5,8 +5,6 @@
 //! random numbers at every point it is a noisy estimate: a cloud of dots around it.
 //! The picture shows why PEGASUS makes optimization easy.
 
-use std::fmt::Write as _;
-
 use pegasus_core::{ScenarioSet, TaskSpec};
 
 use crate::error::SessionError;
@@ -107,16 +105,32 @@ pub fn landscape(
         fixed,
         fresh,
     };
-    // Written in place, not through a rename: the path may be a device, a pipe or a
-    // link that must stay what it is.
-    std::fs::write(svg, line.svg_text()).map_err(SessionError::io("write --svg", svg))?;
+    write_svg(svg, line.svg_text())?;
     Ok(line)
+}
+
+/// Writes an SVG the user named: in place, not through a rename, since the path may be
+/// a device, a pipe or a link that must stay what it is.
+pub(crate) fn write_svg(
+    path: &std::path::Path,
+    svg: Result<String, pegasus_report::PlotError>,
+) -> Result<(), SessionError> {
+    let svg = svg.map_err(|source| SessionError::Plot {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    std::fs::write(path, svg).map_err(SessionError::io("write --svg", path))
 }
 
 impl Landscape {
     /// The picture, as a self-contained SVG.
-    pub fn svg_text(&self) -> String {
-        svg(&self.ts, &self.fixed, &self.fresh, self.scenarios)
+    pub fn svg_text(&self) -> Result<String, pegasus_report::PlotError> {
+        pegasus_report::landscape(&pegasus_report::LandscapePlot {
+            ts: &self.ts,
+            fixed: &self.fixed,
+            fresh: &self.fresh,
+            scenarios: self.scenarios,
+        })
     }
 }
 
@@ -155,71 +169,4 @@ impl std::fmt::Display for Landscape {
         }
         write!(f, "\ndrawn to {}", self.svg.display())
     }
-}
-
-/// A self-contained SVG: the fixed-scenario curve in black, the fresh dots in red.
-fn svg(ts: &[f64], fixed: &[f64], fresh: &[f64], m: usize) -> String {
-    let (width, height, margin) = (720.0, 420.0, 60.0);
-    let values = fixed.iter().chain(fresh).copied().filter(|v| v.is_finite());
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    });
-    let (lo, hi) = if lo < hi {
-        (lo, hi)
-    } else {
-        (lo - 1.0, hi + 1.0)
-    };
-    let (t0, t1) = (ts[0], ts[ts.len() - 1].max(ts[0] + 1e-12));
-    let x = |t: f64| margin + (t - t0) / (t1 - t0) * (width - 2.0 * margin);
-    let y = |v: f64| height - margin - (v - lo) / (hi - lo) * (height - 2.0 * margin);
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" font-family="sans-serif" font-size="13">"#
-    );
-    let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(
-        out,
-        r#"<line x1="{margin}" y1="{b}" x2="{r}" y2="{b}" stroke="gray"/><line x1="{margin}" y1="{margin}" x2="{margin}" y2="{b}" stroke="gray"/>"#,
-        b = height - margin,
-        r = width - margin
-    );
-    let _ = writeln!(
-        out,
-        r#"<text x="{}" y="{}" text-anchor="middle">step along the direction</text>"#,
-        width / 2.0,
-        height - 20.0
-    );
-    let _ = writeln!(
-        out,
-        r#"<text x="{margin}" y="{}">{hi:.4}</text><text x="{margin}" y="{}">{lo:.4}</text>"#,
-        margin - 8.0,
-        height - margin + 16.0
-    );
-    let curve: Vec<String> = ts
-        .iter()
-        .zip(fixed)
-        .filter(|(_, v)| v.is_finite())
-        .map(|(&t, &v)| format!("{:.2},{:.2}", x(t), y(v)))
-        .collect();
-    let _ = writeln!(
-        out,
-        r#"<polyline points="{}" fill="none" stroke="black" stroke-width="2"/>"#,
-        curve.join(" ")
-    );
-    for (&t, &v) in ts.iter().zip(fresh).filter(|(_, v)| v.is_finite()) {
-        let _ = writeln!(
-            out,
-            r#"<circle cx="{:.2}" cy="{:.2}" r="3" fill="crimson"/>"#,
-            x(t),
-            y(v)
-        );
-    }
-    let _ = writeln!(
-        out,
-        r#"<text x="{}" y="24">V̂ on {m} fixed scenarios (black) and on {m} fresh ones per point (red)</text>"#,
-        margin
-    );
-    out.push_str("</svg>\n");
-    out
 }

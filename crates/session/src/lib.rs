@@ -56,6 +56,8 @@ mod listing;
 mod lqg;
 mod objective;
 mod optimizer;
+mod plot;
+mod progress;
 #[cfg(test)]
 mod proptests;
 mod reinforce;
@@ -86,6 +88,8 @@ pub use objective::{
 };
 pub use optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 pub use pegasus_core::{Evaluator, TaskSpec};
+pub use plot::{CURVE, HELDOUT_PLOT, Plotted, REPORT, plot_run};
+pub use progress::{ProgressMode, ProgressView};
 pub use reinforce::{reinforce, stochastic_kind};
 pub use run::{Report, RunDir, Trained, optimize, report, write_atomically};
 pub use scaling::Scaling;

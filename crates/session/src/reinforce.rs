@@ -38,6 +38,7 @@ pub fn reinforce(
     budget: usize,
     seed: u64,
     mut run_dir: Option<&mut RunDir>,
+    progress: &mut crate::progress::ProgressView,
 ) -> Result<Trained, SessionError> {
     let started = Instant::now();
     if pegasus_core::is_foreign(&spec.env) {
@@ -87,6 +88,7 @@ pub fn reinforce(
     let fresh = ScenarioSet::training(seed ^ 0x7265_696e_666f_7263, budget.max(1));
     let mut episodes = 0;
     let mut updates = 0;
+    let mut curve = Vec::new();
     while batch > 0 && episodes + batch <= budget {
         let range = episodes..episodes + batch;
         let mut returns = vec![0.0; batch];
@@ -119,13 +121,17 @@ pub fn reinforce(
                 "gradient_norm": update.gradient_norm,
                 "seconds": started.elapsed().as_secs_f64(),
             }))?;
-            if dir.progress() {
-                crate::run::tell_user(format_args!(
-                    "update {updates:>5}  episodes {episodes:>7}  mean return {:<24}",
-                    update.mean_return
-                ));
-            }
         }
+        curve.push((episodes, update.mean_return));
+        progress.batch(
+            episodes as u64,
+            "mean return",
+            update.mean_return,
+            format_args!(
+                "update {updates:>5}  episodes {episodes:>7}  mean return {:<24}",
+                update.mean_return
+            ),
+        );
     }
     if updates == 0 {
         return Err(SessionError::setting(
@@ -143,5 +149,6 @@ pub fn reinforce(
         seconds: started.elapsed().as_secs_f64(),
         faulted: 0,
         best_value: None,
+        curve,
     })
 }

@@ -35,6 +35,9 @@ pub struct Trained {
     pub faulted: usize,
     /// V̂ of `theta` as the run evaluated it (PEGASUS runs; reinforce never does).
     pub best_value: Option<f64>,
+    /// (rollouts spent, best V̂ so far; reinforce: the batch's mean return) after each
+    /// batch of this invocation.
+    pub curve: Vec<(usize, f64)>,
 }
 
 /// A run directory's history and checkpoint, written after every batch.
@@ -45,7 +48,6 @@ pub struct RunDir {
     csv: crate::history_csv::CsvHistory,
     checkpoint: PathBuf,
     identity: String,
-    progress: bool,
     /// The class and environment of `best_policy.json`, and the bits last written.
     best: Option<(PolicyClass, String, Scaling, Vec<u64>)>,
     /// Wall time spent by the run's earlier invocations (resumed runs).
@@ -100,7 +102,6 @@ impl RunDir {
         dir: &Path,
         identity: String,
         resume_after: Option<(usize, f64)>,
-        progress: bool,
     ) -> Result<RunDir, SessionError> {
         let history_path = dir.join(Self::HISTORY);
         let (kept, seconds_before) = match resume_after {
@@ -122,7 +123,6 @@ impl RunDir {
             history_path,
             checkpoint: dir.join(Self::CHECKPOINT),
             identity,
-            progress,
             best: None,
             seconds_before,
         })
@@ -132,11 +132,6 @@ impl RunDir {
     /// `class` for environment `env`.
     pub fn track_best_policy(&mut self, class: PolicyClass, env: &str, scaling: Scaling) {
         self.best = Some((class, env.to_string(), scaling, Vec::new()));
-    }
-
-    /// Whether to print a line per batch on stderr.
-    pub fn progress(&self) -> bool {
-        self.progress
     }
 
     /// Appends one line to the history (and its row to `history.csv`), flushed.
@@ -217,8 +212,9 @@ fn history_prefix(path: &Path, iterations: usize) -> Result<String, SessionError
 
 /// Runs a PEGASUS optimizer from (`optimizer`, `state`) on the training scenarios
 /// through `evaluator` within `budget` evaluations, recording every batch in `run_dir`
-/// (if any). The optimizer searches `u`, with θ = `scaling`(u). ARS V2's observation
-/// statistics come from the evaluator too, so under the farm the workers compute them.
+/// (if any), shown on `progress`. The optimizer searches `u`, with θ = `scaling`(u).
+/// ARS V2's observation statistics come from the evaluator too, so under the farm the
+/// workers compute them.
 #[allow(clippy::too_many_arguments)]
 pub fn optimize(
     evaluator: &mut dyn Evaluator,
@@ -229,8 +225,13 @@ pub fn optimize(
     faulted: usize,
     budget: usize,
     mut run_dir: Option<&mut RunDir>,
+    progress: &mut crate::progress::ProgressView,
 ) -> Result<Trained, SessionError> {
     let started = Instant::now();
+    let mut curve = Vec::new();
+    if state.evaluations > 0 {
+        progress.resume_at(state.evaluations as u64);
+    }
     let before = run_dir.as_deref().map_or(0.0, |d| d.seconds_before);
     let seconds = || before + started.elapsed().as_secs_f64();
     let class = evaluator.task().policy().clone();
@@ -280,16 +281,20 @@ pub fn optimize(
             if let Some(dir) = run_dir.as_deref_mut() {
                 let faulted = *faults.borrow().0;
                 dir.record(&line, optimizer, state, faulted, seconds())?;
-                if dir.progress {
-                    tell_user(format_args!(
-                        "batch {:>4}  evaluations {:>7}  best V̂ {:<14}  {}",
-                        p.iteration,
-                        p.evaluations,
-                        crate::human::significant(p.best_value, 8),
-                        p.note
-                    ));
-                }
             }
+            curve.push((p.evaluations * training.count, p.best_value));
+            progress.batch(
+                p.evaluations as u64,
+                "best V̂",
+                p.best_value,
+                format_args!(
+                    "batch {:>4}  evaluations {:>7}  best V̂ {:<14}  {}",
+                    p.iteration,
+                    p.evaluations,
+                    crate::human::significant(p.best_value, 8),
+                    p.note
+                ),
+            );
             crate::signals::check()
         };
         pegasus_optim::run(
@@ -317,7 +322,7 @@ pub fn optimize(
         return Err(SessionError::AllFaulted(fault));
     }
     if let Some(fault) = first_fault {
-        tell_user(format_args!(
+        progress.warn(format_args!(
             "warning: {faulted} candidates had non-finite payoffs and were ranked last (first: {fault})"
         ));
     }
@@ -331,6 +336,7 @@ pub fn optimize(
         seconds: seconds(),
         faulted,
         best_value: Some(state.best_value),
+        curve,
     })
 }
 
@@ -355,6 +361,7 @@ impl Trained {
             stop,
             seconds,
             faulted,
+            curve: Vec::new(),
         }
     }
 }

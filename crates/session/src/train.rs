@@ -12,6 +12,7 @@ use crate::checkpoint::Checkpoint;
 use crate::error::SessionError;
 use crate::objective::{BackendSpec, build_evaluator};
 use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
+use crate::progress::ProgressView;
 use crate::reinforce::reinforce;
 use crate::run::{RunDir, Trained, optimize, report, write_atomically};
 use crate::scaling::Scaling;
@@ -39,8 +40,10 @@ pub struct TrainConfig {
     pub resume: bool,
     /// Replace a run already in `out` (otherwise refused).
     pub overwrite: bool,
-    /// A line per batch on stderr.
-    pub progress: bool,
+    /// How progress is shown on stderr.
+    pub progress: crate::progress::ProgressMode,
+    /// The flags the run was given, defaults included, for `config.toml`.
+    pub flags: Vec<(String, crate::config_file::FlagValue)>,
 }
 
 /// What a run reports, as `summary.json` holds it.
@@ -86,6 +89,9 @@ pub struct TrainSummary {
     pub worker_failures: usize,
     /// The policy file written (as text: a path that is not UTF-8 shows lossily).
     pub policy: String,
+    /// The page with the plots, `report.html`, unless drawing it failed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub report: Option<String>,
 }
 
 /// What must not change when a run is resumed, as JSON text: the task spec, the
@@ -111,7 +117,7 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), SessionError> {
 }
 
 /// The files a run writes into its directory.
-pub const RUN_FILES: [&str; 8] = [
+pub const RUN_FILES: [&str; 11] = [
     "task.json",
     "config.toml",
     RunDir::HISTORY,
@@ -120,6 +126,9 @@ pub const RUN_FILES: [&str; 8] = [
     RunDir::BEST_POLICY,
     "policy.json",
     "summary.json",
+    crate::plot::CURVE,
+    crate::plot::HELDOUT_PLOT,
+    crate::plot::REPORT,
 ];
 
 /// The files of another run in `out` that a new run would replace: refused unless
@@ -192,7 +201,8 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
         crate::reinforce::check_settings(&config.settings)?;
         claim_run_dir(out, &replaced)?;
         write_json(&out.join("task.json"), spec)?;
-        let mut dir = RunDir::open(out, identity, None, config.progress)?;
+        let mut dir = RunDir::open(out, identity, None)?;
+        let mut progress = ProgressView::new(config.progress, config.budget as u64, "episodes", 1);
         reinforce(
             spec,
             &config.start,
@@ -200,6 +210,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
             config.budget,
             training.seed,
             Some(&mut dir),
+            &mut progress,
         )?
     } else {
         let (optimizer, state, faulted, finished, seconds) = if config.resume {
@@ -244,7 +255,10 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
             ),
             None => {
                 let resume_after = config.resume.then_some((state.iterations, seconds));
-                let mut dir = RunDir::open(out, identity, resume_after, config.progress)?;
+                let mut dir = RunDir::open(out, identity, resume_after)?;
+                let budget = config.budget as u64;
+                let m = training.count as u64;
+                let mut progress = ProgressView::new(config.progress, budget, "evaluations", m);
                 optimize(
                     evaluator.as_mut(),
                     &training,
@@ -254,6 +268,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                     faulted,
                     config.budget,
                     Some(&mut dir),
+                    &mut progress,
                 )?
             }
         }
@@ -295,9 +310,25 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
         workers: backend.workers,
         worker_failures: evaluator.failures(),
         policy: policy_path.display().to_string(),
+        report: None,
     };
     write_json(&out.join("summary.json"), &summary)?;
-    Ok(summary)
+    crate::config_file::write_config(&out.join("config.toml"), &config.flags)?;
+    // The run is complete and kept: a plot that cannot be drawn is a warning.
+    let report = match crate::plot::plot_run(out) {
+        Ok(_) => Some(out.join(crate::plot::REPORT).display().to_string()),
+        Err(e) => {
+            if config.progress != crate::progress::ProgressMode::Quiet {
+                crate::run::tell_user(format_args!(
+                    "warning: the run is complete, but its plots were not drawn ({}); pegasus plot {} draws them",
+                    crate::exit::one_line(&e),
+                    out.display()
+                ));
+            }
+            None
+        }
+    };
+    Ok(TrainSummary { report, ..summary })
 }
 
 impl std::fmt::Display for TrainSummary {
@@ -317,6 +348,10 @@ impl std::fmt::Display for TrainSummary {
             f,
             "{} evaluations in {} batches ({} rollouts), {:.2} s ({}); policy in {}",
             self.evaluations, self.iterations, self.rollouts, self.seconds, self.stop, self.policy
-        )
+        )?;
+        match &self.report {
+            Some(report) => write!(f, "; plots in {report}"),
+            None => Ok(()),
+        }
     }
 }

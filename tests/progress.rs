@@ -1,0 +1,131 @@
+//! What a run prints while it works: a bar on a terminal (driven here through a
+//! pseudo-terminal), a line per batch anywhere else, nothing with `--quiet`.
+
+use std::io::Read;
+use std::os::fd::{FromRawFd, OwnedFd};
+use std::process::Stdio;
+
+use crate::common::{Scratch, pegasus, run};
+
+fn train_args(out: &str) -> Vec<String> {
+    let args = "train --env cartpole --scenarios 16 --seed 1 --optimizer cmaes --budget 400 --heldout-scenarios 50 --out";
+    let mut args: Vec<String> = args.split_whitespace().map(String::from).collect();
+    args.push(out.to_string());
+    args
+}
+
+/// A pseudo-terminal: (the side the test reads, the side the child writes to).
+fn pseudo_terminal() -> (std::fs::File, OwnedFd) {
+    let (mut reader, mut writer) = (-1, -1);
+    // A terminal of 160 columns, as a person's would be.
+    let size = libc::winsize {
+        ws_row: 40,
+        ws_col: 160,
+        ws_xpixel: 0,
+        ws_ypixel: 0,
+    };
+    // SAFETY: openpty writes two new descriptors into the pointers given and reads
+    // the window size; no name or termios is passed.
+    let opened = unsafe {
+        libc::openpty(
+            &mut reader,
+            &mut writer,
+            std::ptr::null_mut(),
+            std::ptr::null(),
+            &size,
+        )
+    };
+    assert_eq!(opened, 0, "openpty: {}", std::io::Error::last_os_error());
+    // SAFETY: both descriptors were just opened and are owned by nothing else.
+    unsafe {
+        (
+            std::fs::File::from_raw_fd(reader),
+            OwnedFd::from_raw_fd(writer),
+        )
+    }
+}
+
+#[test]
+fn on_a_terminal_train_draws_a_bar_with_evaluations_best_rate_and_eta() {
+    let dir = Scratch::new("progress-pty");
+    let (mut terminal, child_side) = pseudo_terminal();
+    let mut args = train_args(&dir.join("run"));
+    // Long enough for several redraws at ten a second.
+    args.extend(["--budget", "3000"].map(String::from));
+    let mut child = pegasus()
+        .args(&args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::from(child_side))
+        .spawn()
+        .expect("spawn pegasus");
+    // Read as it is written: a full terminal buffer would block the child.
+    let reader = std::thread::spawn(move || {
+        let mut screen = Vec::new();
+        let mut chunk = [0u8; 4096];
+        // Reading ends with EIO once the child's side is closed and drained.
+        while let Ok(n) = terminal.read(&mut chunk) {
+            if n == 0 {
+                break;
+            }
+            screen.extend_from_slice(&chunk[..n]);
+        }
+        screen
+    });
+    let mut stdout = String::new();
+    child
+        .stdout
+        .take()
+        .expect("stdout")
+        .read_to_string(&mut stdout)
+        .expect("read stdout");
+    assert!(child.wait().expect("wait for pegasus").success());
+    let screen = reader.join().expect("terminal reader");
+    let screen = String::from_utf8_lossy(&screen);
+    for needle in ["/3,000 evaluations", "best V̂", "rollouts/s", "ETA"] {
+        assert!(
+            screen.contains(needle),
+            "`{needle}` not on the terminal: {screen:?}"
+        );
+    }
+    assert!(screen.contains('█'), "a bar is drawn: {screen:?}");
+    assert!(
+        !screen.contains("batch    1"),
+        "no plain lines on a terminal"
+    );
+    // The result goes to stdout, which is not the terminal.
+    assert!(stdout.contains("cmaes on cartpole"), "{stdout}");
+}
+
+#[test]
+fn off_a_terminal_train_prints_a_line_per_batch_and_quiet_prints_nothing() {
+    let dir = Scratch::new("progress-plain");
+    let output = run(&train_args(&dir.join("plain"))
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let batches = stderr.lines().filter(|l| l.starts_with("batch ")).count();
+    assert!(batches > 5, "a line per batch: {stderr}");
+    assert_eq!(
+        batches,
+        stderr.lines().count(),
+        "nothing but batch lines: {stderr}"
+    );
+    assert!(!stderr.contains('\x1b'), "no terminal codes in a log");
+
+    let mut quiet = train_args(&dir.join("quiet"));
+    quiet.push("--quiet".into());
+    let output = run(&quiet.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(output.status.success());
+    assert!(
+        output.stdout.is_empty() && output.stderr.is_empty(),
+        "{output:?}"
+    );
+    assert!(std::path::Path::new(&dir.join("quiet/report.html")).is_file());
+
+    let mut none = train_args(&dir.join("none"));
+    none.extend(["--progress", "none"].map(String::from));
+    let output = run(&none.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(output.stderr.is_empty() && !output.stdout.is_empty());
+}
