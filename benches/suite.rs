@@ -147,6 +147,7 @@ fn main() {
             start,
             budget: row.budget,
             heldout: 200,
+            heldout_every: 0,
             out: out.clone(),
             resume: false,
             overwrite: true,

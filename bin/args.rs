@@ -361,6 +361,11 @@ pub struct TrainArgs {
     /// Held-out scenarios for the final report (from the same seed, disjoint).
     #[arg(long, value_name = "N", default_value_t = 1000, value_parser = positive_count, allow_negative_numbers = true)]
     pub heldout_scenarios: usize,
+    /// Also check the best policy so far on the held-out scenarios every N batches,
+    /// for the bar and the learning curve (0: at the end only). The optimizer never
+    /// sees them; each check costs --heldout-scenarios rollouts.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub heldout_every: usize,
     #[command(flatten)]
     pub show: ShowArgs,
     /// Print one JSON object.
@@ -372,10 +377,11 @@ pub struct TrainArgs {
 #[derive(Debug, Args)]
 pub struct ShowArgs {
     /// auto: a bar on a terminal, a line per batch otherwise; plain: a line per batch;
-    /// none: nothing (`--progress` alone: plain).
+    /// none: no progress, warnings still (`--progress` alone: plain).
     #[arg(long, value_name = "HOW", default_value = "auto", num_args = 0..=1, default_missing_value = "plain", value_parser = progress_mode())]
     pub progress: ProgressMode,
-    /// Print nothing but errors: no progress, no warnings, no result on stdout.
+    /// Print nothing but errors: no progress, no warnings, no result on stdout (train's
+    /// run directory holds its result; compare --svg and landscape --svg their plot).
     #[arg(long, short, conflicts_with = "json")]
     pub quiet: bool,
 }
@@ -394,7 +400,7 @@ impl ShowArgs {
 fn progress_mode() -> impl TypedValueParser<Value = ProgressMode> {
     PossibleValuesParser::new(["auto", "plain", "none"]).map(|name| match name.as_str() {
         "plain" => ProgressMode::Plain,
-        "none" => ProgressMode::Quiet,
+        "none" => ProgressMode::Off,
         _ => ProgressMode::Auto,
     })
 }

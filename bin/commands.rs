@@ -81,6 +81,7 @@ pub fn train(args: &TrainArgs, flags: Vec<(String, FlagValue)>) -> Result<()> {
         start,
         budget: args.budget,
         heldout: args.heldout_scenarios,
+        heldout_every: args.heldout_every,
         out: args.out.clone(),
         resume: args.resume,
         overwrite: args.overwrite,

@@ -13,6 +13,10 @@ use pegasus_session::FlagValue;
 /// Flags a config file does not hold: where a run goes and what to do with one there.
 const NOT_IN_CONFIG: [&str; 6] = ["config", "out", "resume", "overwrite", "help", "version"];
 
+/// Flags a config file may hold but a run's `config.toml` leaves out: how this
+/// invocation shows itself, not what the run is.
+const NOT_WRITTEN: [&str; 3] = ["progress", "quiet", "json"];
+
 /// `args` with the flags of `train --config FILE` put right after `train`; the
 /// arguments of other commands unchanged.
 pub fn expand(args: Vec<OsString>, train: &clap::Command) -> Result<Vec<OsString>> {
@@ -51,7 +55,8 @@ pub fn resolved(train: &clap::Command, matches: &ArgMatches) -> Vec<(String, Fla
     train.build();
     (train.get_arguments())
         .filter_map(|arg| {
-            let long = arg.get_long().filter(|l| !NOT_IN_CONFIG.contains(l))?;
+            let long = (arg.get_long())
+                .filter(|l| !NOT_IN_CONFIG.contains(l) && !NOT_WRITTEN.contains(l))?;
             let raw = matches.get_raw(arg.get_id().as_str())?;
             let values: Vec<String> = raw.map(|v| v.to_string_lossy().into_owned()).collect();
             let value = if arg.get_num_args().is_some_and(|n| n.takes_values()) {

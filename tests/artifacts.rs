@@ -31,10 +31,15 @@ fn polylines_by_colour(path: &str) -> BTreeMap<String, usize> {
 }
 
 fn train(dir: &Scratch, name: &str) -> String {
+    train_with(dir, name, &[])
+}
+
+fn train_with(dir: &Scratch, name: &str, extra: &[&str]) -> String {
     let out = dir.join(name);
     let fixed = "train --env pendulum --scenarios 8 --seed 2 --horizon 60 --optimizer nelder-mead --budget 80 --heldout-scenarios 100 --json";
     let mut args: Vec<&str> = fixed.split_whitespace().collect();
     args.extend(["--out", &out]);
+    args.extend(extra);
     let summary = run_json(&args);
     assert!(
         summary["report"]
@@ -65,6 +70,63 @@ fn train_draws_the_learning_curve_and_the_heldout_histogram_with_their_series() 
     let mean = polylines_by_colour(&path);
     assert_eq!(mean.get("#141414"), Some(&2), "{mean:?}");
     assert!(text.contains("V̂ ="), "the mean is labelled");
+}
+
+#[test]
+fn heldout_checks_during_a_run_go_to_the_history_and_change_nothing_else() {
+    let dir = Scratch::new("artifacts-checks");
+    let plain = train(&dir, "plain");
+    let checked = train_with(&dir, "checked", &["--heldout-every", "3"]);
+    let read = |out: &str, name: &str| std::fs::read(format!("{out}/{name}")).unwrap();
+    assert_eq!(read(&plain, "policy.json"), read(&checked, "policy.json"));
+    let history = String::from_utf8(read(&checked, "history.jsonl")).unwrap();
+    for line in history.lines() {
+        let line: serde_json::Value = serde_json::from_str(line).unwrap();
+        let batch = line["iteration"].as_u64().unwrap();
+        assert_eq!(
+            line["heldout"].is_f64(),
+            batch.is_multiple_of(3),
+            "batch {batch}: {line}"
+        );
+    }
+    // The checks are the held-out series, with the final report at the end.
+    let curve = polylines_by_colour(&format!("{checked}/curve.svg"));
+    assert_eq!(curve.get(HELDOUT), Some(&4), "{curve:?}");
+    let text = std::fs::read_to_string(format!("{checked}/curve.svg")).unwrap();
+    let dots = text.matches("<circle").count();
+    let checks = history.lines().count() / 3;
+    assert_eq!(
+        dots,
+        2 * (checks + 1),
+        "a dot per check and the end, in each panel"
+    );
+}
+
+/// The README's learning curve is a committed run's `curve.svg`: `pegasus plot` of
+/// the run's files draws it again, byte for byte.
+#[test]
+fn the_readme_learning_curve_is_what_pegasus_plot_draws_of_its_run() {
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/pendulum-run");
+    let dir = Scratch::new("artifacts-readme");
+    let copy = dir.join("run");
+    std::fs::create_dir_all(&copy).unwrap();
+    for name in [
+        "task.json",
+        "summary.json",
+        "history.jsonl",
+        "policy.json",
+        "config.toml",
+    ] {
+        std::fs::copy(committed.join(name), format!("{copy}/{name}")).unwrap();
+    }
+    run_json(&["plot", &copy, "--json"]);
+    for name in ["curve.svg", "heldout.svg"] {
+        let drawn = std::fs::read(format!("{copy}/{name}")).unwrap();
+        assert!(
+            drawn == std::fs::read(committed.join(name)).unwrap(),
+            "{name} differs: run pegasus plot docs/pendulum-run"
+        );
+    }
 }
 
 #[test]

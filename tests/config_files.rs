@@ -21,7 +21,8 @@ fn a_config_run_and_its_rerun_from_config_toml_write_the_same_policy() {
     let summary = run_json(&["train", "--config", &config, "--out", &first]);
     assert_eq!(summary["optimizer"], "nelder-mead");
     let resolved = format!("{first}/config.toml");
-    let rerun = run_json(&["train", "--config", &resolved, "--out", &again]);
+    // How the run showed itself (json, progress) is not written: the re-run asks again.
+    let rerun = run_json(&["train", "--config", &resolved, "--out", &again, "--json"]);
     let read = |path: String| std::fs::read(path).expect("a run file");
     assert_eq!(
         read(format!("{first}/policy.json")),

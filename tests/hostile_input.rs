@@ -400,6 +400,7 @@ fn resuming_a_finished_run_changes_nothing() {
             "batch_best",
             "best",
             "evaluations",
+            "heldout",
             "iteration",
             "note",
             "seconds"

@@ -7,11 +7,21 @@ use std::process::Stdio;
 
 use crate::common::{Scratch, pegasus, run};
 
-fn train_args(out: &str) -> Vec<String> {
-    let args = "train --env cartpole --scenarios 16 --seed 1 --optimizer cmaes --budget 400 --heldout-scenarios 50 --out";
-    let mut args: Vec<String> = args.split_whitespace().map(String::from).collect();
-    args.push(out.to_string());
-    args
+/// A short cmaes run into `out`, with `extra` flags (later flags win).
+fn train_args(out: &str, extra: &[&str]) -> Vec<String> {
+    let args = "train --env cartpole --scenarios 16 --seed 1 --optimizer cmaes --budget 400 --heldout-scenarios 50";
+    let args = args
+        .split_whitespace()
+        .chain(["--out", out])
+        .chain(extra.iter().copied());
+    args.map(String::from).collect()
+}
+
+fn run_train(out: &str, extra: &[&str]) -> std::process::Output {
+    run(&train_args(out, extra)
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>())
 }
 
 /// A pseudo-terminal: (the side the test reads, the side the child writes to).
@@ -49,9 +59,9 @@ fn pseudo_terminal() -> (std::fs::File, OwnedFd) {
 fn on_a_terminal_train_draws_a_bar_with_evaluations_best_rate_and_eta() {
     let dir = Scratch::new("progress-pty");
     let (mut terminal, child_side) = pseudo_terminal();
-    let mut args = train_args(&dir.join("run"));
     // Long enough for several redraws at ten a second.
-    args.extend(["--budget", "3000"].map(String::from));
+    let longer = ["--budget", "3000", "--heldout-every", "5"];
+    let args = train_args(&dir.join("run"), &longer);
     let mut child = pegasus()
         .args(&args)
         .stdout(Stdio::piped())
@@ -81,7 +91,13 @@ fn on_a_terminal_train_draws_a_bar_with_evaluations_best_rate_and_eta() {
     assert!(child.wait().expect("wait for pegasus").success());
     let screen = reader.join().expect("terminal reader");
     let screen = String::from_utf8_lossy(&screen);
-    for needle in ["/3,000 evaluations", "best V̂", "rollouts/s", "ETA"] {
+    for needle in [
+        "/3,000 evaluations",
+        "best V̂",
+        "held-out V̂",
+        "rollouts/s",
+        "ETA",
+    ] {
         assert!(
             screen.contains(needle),
             "`{needle}` not on the terminal: {screen:?}"
@@ -94,38 +110,36 @@ fn on_a_terminal_train_draws_a_bar_with_evaluations_best_rate_and_eta() {
     );
     // The result goes to stdout, which is not the terminal.
     assert!(stdout.contains("cmaes on cartpole"), "{stdout}");
+
+    // The bar changes nothing about the run.
+    let out = dir.join("plain");
+    assert!(
+        run_train(&out, &[&longer[..], &["--progress", "plain"]].concat())
+            .status
+            .success()
+    );
+    let policy = |dir: &str| std::fs::read(format!("{dir}/policy.json")).unwrap();
+    assert_eq!(policy(&dir.join("run")), policy(&out));
 }
 
 #[test]
 fn off_a_terminal_train_prints_a_line_per_batch_and_quiet_prints_nothing() {
     let dir = Scratch::new("progress-plain");
-    let output = run(&train_args(&dir.join("plain"))
-        .iter()
-        .map(String::as_str)
-        .collect::<Vec<_>>());
+    let output = run_train(&dir.join("plain"), &[]);
     assert!(output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     let batches = stderr.lines().filter(|l| l.starts_with("batch ")).count();
     assert!(batches > 5, "a line per batch: {stderr}");
-    assert_eq!(
-        batches,
-        stderr.lines().count(),
-        "nothing but batch lines: {stderr}"
-    );
+    let all = stderr.lines().count();
+    assert_eq!(batches, all, "nothing but batch lines: {stderr}");
     assert!(!stderr.contains('\x1b'), "no terminal codes in a log");
 
-    let mut quiet = train_args(&dir.join("quiet"));
-    quiet.push("--quiet".into());
-    let output = run(&quiet.iter().map(String::as_str).collect::<Vec<_>>());
+    let output = run_train(&dir.join("quiet"), &["--quiet"]);
     assert!(output.status.success());
-    assert!(
-        output.stdout.is_empty() && output.stderr.is_empty(),
-        "{output:?}"
-    );
+    let silent = output.stdout.is_empty() && output.stderr.is_empty();
+    assert!(silent, "{output:?}");
     assert!(std::path::Path::new(&dir.join("quiet/report.html")).is_file());
 
-    let mut none = train_args(&dir.join("none"));
-    none.extend(["--progress", "none"].map(String::from));
-    let output = run(&none.iter().map(String::as_str).collect::<Vec<_>>());
+    let output = run_train(&dir.join("none"), &["--progress", "none"]);
     assert!(output.stderr.is_empty() && !output.stdout.is_empty());
 }

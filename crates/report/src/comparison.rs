@@ -10,7 +10,8 @@ use crate::style::{self, PANEL, SERIES};
 pub struct ComparedRun<'a> {
     /// The optimizer.
     pub name: &'a str,
-    /// (rollouts spent, best training V̂ so far) after each batch.
+    /// (rollouts spent, best training V̂ so far; reinforce: its batch's mean return)
+    /// after each batch.
     pub curve: &'a [(f64, f64)],
     /// V̂ of its result on the held-out scenarios.
     pub heldout: f64,
@@ -42,7 +43,11 @@ pub fn comparison(title: &str, runs: &[ComparedRun<'_>]) -> Result<String, PlotE
             SVGBackend::with_string(&mut svg, (PANEL.0 + 200, PANEL.1 + 80)).into_drawing_area();
         root.fill(&WHITE)?;
         let mut chart = style::chart(&root, title, x, y)?;
-        style::axes(&mut chart, "rollouts", "V̂(θ) (dots: held out)")?;
+        style::axes(
+            &mut chart,
+            "rollouts",
+            "best training V̂(θ); dots: held-out V̂",
+        )?;
         for (i, (run, curve)) in runs.iter().zip(&curves).enumerate() {
             let colour = SERIES[i % SERIES.len()];
             let line = colour.stroke_width(2);

@@ -29,7 +29,8 @@ pub struct PayoffHistogram<'a> {
     pub standard_error: Option<f64>,
 }
 
-/// Bars for the bins, the mean as a line, the mean ± its standard error as a band.
+/// Bars for the bins, the mean as a line, the mean ± its standard error as a band
+/// (when there is one: a single scenario has none).
 pub fn payoff_histogram(histogram: &PayoffHistogram<'_>) -> Result<String, PlotError> {
     let bins = histogram.bins;
     let se = histogram.standard_error.unwrap_or(0.0);
@@ -43,13 +44,15 @@ pub fn payoff_histogram(histogram: &PayoffHistogram<'_>) -> Result<String, PlotE
         root.fill(&WHITE)?;
         let mut chart = style::chart(&root, histogram.title, x, 0.0..tallest * 1.1)?;
         style::axes(&mut chart, "payoff of one held-out scenario", "scenarios")?;
-        let band = HELDOUT.mix(0.25);
         let top = tallest * 1.1;
-        let (low, high) = (histogram.mean - se, histogram.mean + se);
-        chart
-            .draw_series([Rectangle::new([(low, 0.0), (high, top)], band.filled())])?
-            .label(format!("V̂ ± s.e. = ± {}", short(se)))
-            .legend(style::swatch(band.stroke_width(8)));
+        if let Some(se) = histogram.standard_error {
+            let band = HELDOUT.mix(0.25);
+            let (low, high) = (histogram.mean - se, histogram.mean + se);
+            chart
+                .draw_series([Rectangle::new([(low, 0.0), (high, top)], band.filled())])?
+                .label(format!("V̂ ± its standard error ({})", short(se)))
+                .legend(style::swatch(band.stroke_width(8)));
+        }
         let bar = TRAINING.mix(0.7);
         chart
             .draw_series(

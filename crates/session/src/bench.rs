@@ -142,11 +142,6 @@ impl BenchConfig {
             None if env == "cartpole" => pegasus_envs::BALANCING_POLICY.to_vec(),
             _ => theta,
         };
-        if candidates > 1 && base.iter().all(|w| *w == 0.0) {
-            crate::run::tell_user(format_args!(
-                "note: a zero policy makes every candidate the same"
-            ));
-        }
         let thetas = (0..candidates)
             .flat_map(|c| base.iter().map(move |w| w * (1.0 + 0.001 * c as f64)))
             .collect();
@@ -248,6 +243,11 @@ pub fn bench(config: &BenchConfig) -> Result<BenchReport, SessionError> {
     let rollouts = (scenarios.count * config.thetas.len() / dim) as u64;
     let mut view =
         crate::progress::ProgressView::new(config.progress, batches as u64, "batches", rollouts);
+    if config.thetas.len() > dim && config.thetas.iter().all(|w| *w == 0.0) {
+        view.warn(format_args!(
+            "note: a zero policy makes every candidate the same"
+        ));
+    }
     let mut done = 0;
     let mut tick =
         |view: &mut crate::progress::ProgressView, name: &str, workers: usize, seconds: f64| {

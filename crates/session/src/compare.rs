@@ -133,9 +133,20 @@ impl Comparison {
                 heldout: row.heldout_objective,
             })
             .collect();
+        let reinforce = self
+            .results
+            .iter()
+            .any(|r| r.optimizer == OptimizerName::Reinforce);
         let title = format!(
-            "{}: {} rollouts each, m = {} (reinforce: fresh episodes)",
-            self.env, self.rollout_budget, self.scenarios
+            "{}: {} rollouts each, m = {}{}",
+            self.env,
+            self.rollout_budget,
+            self.scenarios,
+            if reinforce {
+                " (reinforce: its batches' mean return)"
+            } else {
+                ""
+            }
         );
         pegasus_report::comparison(&title, &runs)
     }
@@ -196,11 +207,14 @@ pub fn compare(
     let class = evaluator.task().policy().clone();
     let scaling = Scaling::for_run(settings, &class, evaluator.task().simulator());
     let mut rows = Vec::with_capacity(optimizers.len());
-    let total = (rollouts * optimizers.len()) as u64;
+    if let Some(path) = svg {
+        crate::landscape::check_svg_path(path)?;
+    }
+    let total = (rollouts as u64).saturating_mul(optimizers.len() as u64);
     let mut view = ProgressView::new(progress, total, "rollouts", 1);
     for (i, &which) in optimizers.iter().enumerate() {
         let started = Instant::now();
-        let base = (i * rollouts) as u64;
+        let base = (rollouts as u64).saturating_mul(i as u64);
         let trained = if which == OptimizerName::Reinforce {
             view.start_part(which.name(), base, 1);
             reinforce(
@@ -233,6 +247,7 @@ pub fn compare(
                 state,
                 0,
                 budget,
+                None,
                 None,
                 &mut view,
             )

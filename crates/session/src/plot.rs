@@ -21,6 +21,9 @@ pub const HELDOUT_PLOT: &str = "heldout.svg";
 /// The page.
 pub const REPORT: &str = "report.html";
 
+/// Held-out payoffs kept in memory for the histogram; more are replayed twice.
+const KEPT_PAYOFFS: usize = 1 << 20;
+
 /// Notes shown on the page at most: the first half and the last half of them.
 const MOST_NOTES: usize = 200;
 
@@ -78,9 +81,13 @@ pub fn plot_run(dir: &Path) -> Result<Plotted, SessionError> {
     let figures: Vec<Figure<'_>> = (figures.iter())
         .map(|(caption, svg)| Figure { caption, svg })
         .collect();
+    let mut summary = run.summary_rows();
+    if let Some(why) = &left_out {
+        summary.push(("held-out histogram".into(), why.clone()));
+    }
     let page = pegasus_report::report_page(&ReportPage {
         title: &run.title(),
-        summary: &run.summary_rows(),
+        summary: &summary,
         figures: &figures,
         notes: &run.notes,
         task: &serde_json::to_string_pretty(&run.spec).expect("a task spec serializes"),
@@ -97,6 +104,8 @@ struct FinishedRun {
     summary: Value,
     /// The best training V̂ (or, for reinforce, the batch's mean return) after each batch.
     training: Vec<CurvePoint>,
+    /// The held-out V̂ of the best point where the run checked it (`--heldout-every`).
+    heldout: Vec<CurvePoint>,
     /// Whether `training` counts episodes of reinforce rather than evaluations.
     episodes: bool,
     notes: Vec<(usize, String)>,
@@ -109,6 +118,9 @@ impl FinishedRun {
             dir: dir.to_path_buf(),
             problem,
         };
+        if !dir.is_dir() {
+            return Err(not_a_run("the directory does not exist".into()));
+        }
         if !dir.join("summary.json").is_file() {
             return Err(not_a_run(
                 "no summary.json (a run writes it when it finishes; resume an unfinished one with train --resume)".into(),
@@ -118,7 +130,8 @@ impl FinishedRun {
         let summary: Value = crate::read_json(&dir.join("summary.json"), "run summary")?;
         let history = dir.join(RunDir::HISTORY);
         let file = std::fs::File::open(&history).map_err(SessionError::io("read", &history))?;
-        let (mut training, mut notes, mut episodes) = (Vec::new(), Vec::new(), false);
+        let (mut training, mut heldout) = (Vec::new(), Vec::new());
+        let (mut notes, mut episodes) = (Vec::new(), false);
         for (number, line) in BufReader::new(file).lines().enumerate() {
             let line = line.map_err(SessionError::io("read", &history))?;
             let entry: Value = serde_json::from_str(&line).map_err(|e| {
@@ -136,11 +149,15 @@ impl FinishedRun {
             } else {
                 (number_of("evaluations"), number_of("best"))
             };
-            training.push(CurvePoint {
+            let point = |value| CurvePoint {
                 evaluations: count,
                 seconds: number_of("seconds"),
                 value,
-            });
+            };
+            training.push(point(value));
+            if let Some(checked) = entry["heldout"].as_f64() {
+                heldout.push(point(checked));
+            }
             let note = entry["note"].as_str().unwrap_or_default();
             if !note.is_empty() && notes.last().is_none_or(|(_, last)| last != note) {
                 let batch = entry["iteration"].as_u64().unwrap_or(number as u64 + 1);
@@ -169,6 +186,7 @@ impl FinishedRun {
             spec,
             summary,
             training,
+            heldout,
             episodes,
             notes,
             config,
@@ -213,11 +231,12 @@ impl FinishedRun {
                 format!("best V̂ on the {m} training scenarios"),
             )
         };
-        let heldout = [CurvePoint {
+        let mut heldout = self.heldout.clone();
+        heldout.push(CurvePoint {
             evaluations: self.number("evaluations"),
             seconds: self.number("seconds"),
             value: self.number("heldout_objective"),
-        }];
+        });
         pegasus_report::learning_curve(&LearningCurve {
             title: &self.title(),
             count_label: &count_label,
@@ -229,8 +248,9 @@ impl FinishedRun {
         .map_err(self.plot_error(CURVE))
     }
 
-    /// Replays the policy on every held-out scenario twice, a window at a time: once
-    /// for the payoffs' range, once to count them into bins.
+    /// Replays the policy on every held-out scenario, a window at a time: the payoffs
+    /// are kept up to [`KEPT_PAYOFFS`], beyond that a first pass finds their range and
+    /// a second counts them into bins, so memory stays flat.
     fn heldout_histogram(&self) -> Result<String, SessionError> {
         let policy = self.dir.join("policy.json");
         let env = pegasus_envs::build_of_spec(&self.spec)?;
@@ -242,24 +262,34 @@ impl FinishedRun {
         let task = pegasus_envs::build_task(&spec)?;
         let scenarios =
             ScenarioSet::heldout(self.spec.scenarios.seed, self.count("heldout_scenarios"));
+        let each_payoff = |visit: &mut dyn FnMut(f64)| {
+            crate::eval::each_episode(&task, &scenarios, &theta, &mut |e| visit(e.payoff));
+        };
+        let mut kept = Vec::with_capacity(scenarios.count.min(KEPT_PAYOFFS));
         let (mut low, mut high) = (f64::INFINITY, f64::NEG_INFINITY);
-        crate::eval::each_episode(&task, &scenarios, &theta, &mut |episode| {
-            if episode.payoff.is_finite() {
-                low = low.min(episode.payoff);
-                high = high.max(episode.payoff);
+        each_payoff(&mut |payoff| {
+            if payoff.is_finite() {
+                (low, high) = (low.min(payoff), high.max(payoff));
+            }
+            if scenarios.count <= KEPT_PAYOFFS {
+                kept.push(payoff);
             }
         });
-        let bins = bins(low, high, scenarios.count);
-        let mut counted: Vec<Bin> = bins.clone();
-        crate::eval::each_episode(&task, &scenarios, &theta, &mut |episode| {
-            if let Some(bin) = bin_of(&bins, episode.payoff) {
-                counted[bin].count += 1;
+        let mut bins = bins(low, high, scenarios.count);
+        let mut count = |payoff| {
+            if let Some(bin) = bin_of(&bins, payoff) {
+                bins[bin].count += 1;
             }
-        });
+        };
+        if scenarios.count <= KEPT_PAYOFFS {
+            kept.into_iter().for_each(&mut count);
+        } else {
+            each_payoff(&mut count);
+        }
         let title = format!("{} on {} held-out scenarios", self.title(), scenarios.count);
         pegasus_report::payoff_histogram(&PayoffHistogram {
             title: &title,
-            bins: &counted,
+            bins: &bins,
             mean: self.number("heldout_objective"),
             standard_error: self.summary["heldout_standard_error"].as_f64(),
         })

@@ -17,6 +17,8 @@ pub enum ProgressMode {
     Auto,
     /// A line per batch, terminal or not.
     Plain,
+    /// No progress; warnings and errors still.
+    Off,
     /// Nothing but errors.
     Quiet,
 }
@@ -38,6 +40,10 @@ pub struct ProgressView {
     origin: u64,
     last_message: Option<Instant>,
     heldout: Option<f64>,
+    /// The current part's name, before its bar and its lines.
+    label: String,
+    /// Whether warnings are shown (all but `Quiet`).
+    warnings: bool,
 }
 
 enum Shown {
@@ -51,7 +57,7 @@ impl ProgressView {
     /// rollouts.
     pub fn new(mode: ProgressMode, total: u64, unit: &str, rollouts_per_step: u64) -> ProgressView {
         let shown = match mode {
-            ProgressMode::Quiet => Shown::Nothing,
+            ProgressMode::Quiet | ProgressMode::Off => Shown::Nothing,
             ProgressMode::Plain => Shown::Lines,
             ProgressMode::Auto if !std::io::stderr().is_terminal() => Shown::Lines,
             ProgressMode::Auto => {
@@ -76,6 +82,8 @@ impl ProgressView {
             origin: 0,
             last_message: None,
             heldout: None,
+            label: String::new(),
+            warnings: mode != ProgressMode::Quiet,
         }
     }
 
@@ -106,6 +114,7 @@ impl ProgressView {
     pub fn start_part(&mut self, label: &str, base: u64, scale: u64) {
         (self.base, self.scale, self.heldout) = (base, scale.max(1), None);
         (self.origin, self.started, self.last_message) = (base, Instant::now(), None);
+        self.label = label.to_string();
         if let Shown::Bar(bar) = &self.shown {
             bar.set_prefix(format!("{label} "));
             bar.set_position(base);
@@ -121,16 +130,23 @@ impl ProgressView {
         }
     }
 
-    /// A batch ended with `done` of its part's units spent and `value` the best so
-    /// far (`name`d: "best V̂"); `line` is what a line per batch prints.
-    pub fn batch(&mut self, done: u64, name: &str, value: f64, line: std::fmt::Arguments<'_>) {
+    /// Batch `batch` ended with `done` of its part's units spent and `value` the best
+    /// so far (`name`d: "best V̂"); `line` is what a line per batch prints.
+    pub fn batch(
+        &mut self,
+        batch: usize,
+        done: u64,
+        name: &str,
+        value: f64,
+        line: std::fmt::Arguments<'_>,
+    ) {
         let heldout = self.heldout;
         self.advance(done, line, |rate| {
             let heldout = heldout.map_or(String::new(), |v| {
                 format!("  held-out V̂ {}", crate::human::significant(v, 6))
             });
             let value = crate::human::significant(value, 6);
-            format!("{name} {value}{heldout}  {rate} rollouts/s")
+            format!("batch {batch}  {name} {value}{heldout}  {rate} rollouts/s")
         });
     }
 
@@ -144,7 +160,8 @@ impl ProgressView {
     ) {
         match &self.shown {
             Shown::Nothing => {}
-            Shown::Lines => crate::run::tell_user(line),
+            Shown::Lines if self.label.is_empty() => crate::run::tell_user(line),
+            Shown::Lines => crate::run::tell_user(format_args!("{}: {line}", self.label)),
             Shown::Bar(bar) => {
                 let position = self.base + done * self.scale;
                 bar.set_position(position);
@@ -168,15 +185,10 @@ impl ProgressView {
     /// A warning: printed above the bar, or as a line; nothing when quiet.
     pub fn warn(&self, line: std::fmt::Arguments<'_>) {
         match &self.shown {
-            Shown::Nothing => {}
-            Shown::Lines => crate::run::tell_user(line),
+            _ if !self.warnings => {}
             Shown::Bar(bar) => bar.suspend(|| crate::run::tell_user(line)),
+            Shown::Lines | Shown::Nothing => crate::run::tell_user(line),
         }
-    }
-
-    /// Whether anything is shown at all (`--quiet` shows nothing).
-    pub fn is_quiet(&self) -> bool {
-        matches!(self.shown, Shown::Nothing)
     }
 }
 

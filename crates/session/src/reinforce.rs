@@ -124,6 +124,7 @@ pub fn reinforce(
         }
         curve.push((episodes, update.mean_return));
         progress.batch(
+            updates,
             episodes as u64,
             "mean return",
             update.mean_return,

@@ -40,6 +40,16 @@ pub struct Trained {
     pub curve: Vec<(usize, f64)>,
 }
 
+/// Held-out checks during a run: V̂ of the best point so far on `scenarios`, after
+/// every `every` batches. The optimizer never sees them.
+#[derive(Clone, Copy, Debug)]
+pub struct HeldoutChecks {
+    /// The held-out scenarios.
+    pub scenarios: ScenarioSet,
+    /// Batches between checks (0: none).
+    pub every: usize,
+}
+
 /// A run directory's history and checkpoint, written after every batch.
 pub struct RunDir {
     history_path: PathBuf,
@@ -212,7 +222,8 @@ fn history_prefix(path: &Path, iterations: usize) -> Result<String, SessionError
 
 /// Runs a PEGASUS optimizer from (`optimizer`, `state`) on the training scenarios
 /// through `evaluator` within `budget` evaluations, recording every batch in `run_dir`
-/// (if any), shown on `progress`. The optimizer searches `u`, with θ = `scaling`(u).
+/// (if any), shown on `progress`, with the best point checked on held-out scenarios as
+/// `checks` says. The optimizer searches `u`, with θ = `scaling`(u).
 /// ARS V2's observation statistics come from the evaluator too, so under the farm the
 /// workers compute them.
 #[allow(clippy::too_many_arguments)]
@@ -225,6 +236,7 @@ pub fn optimize(
     faulted: usize,
     budget: usize,
     mut run_dir: Option<&mut RunDir>,
+    checks: Option<HeldoutChecks>,
     progress: &mut crate::progress::ProgressView,
 ) -> Result<Trained, SessionError> {
     let started = Instant::now();
@@ -270,11 +282,28 @@ pub fn optimize(
             })
         };
         let mut observe = |p: &Progress, state: &RunState, optimizer: &AnyOptimizer| {
+            let heldout = match checks {
+                Some(c)
+                    if c.every > 0
+                        && p.iteration.is_multiple_of(c.every)
+                        && !state.best.is_empty() =>
+                {
+                    let evaluation = (evaluator.borrow_mut())
+                        .evaluate(&c.scenarios, &scaling.to_theta(&state.best))
+                        .map_err(|e| crate::signals::stopped_in_batch(e.into()))?;
+                    evaluation.values().ok().map(|v| v[0])
+                }
+                _ => None,
+            };
+            if let Some(value) = heldout {
+                progress.heldout(value);
+            }
             let line = json!({
                 "iteration": p.iteration,
                 "evaluations": p.evaluations,
                 "batch_best": finite(p.batch_best),
                 "best": finite(p.best_value),
+                "heldout": heldout.map_or(serde_json::Value::Null, finite),
                 "seconds": seconds(),
                 "note": p.note,
             });
@@ -284,6 +313,7 @@ pub fn optimize(
             }
             curve.push((p.evaluations * training.count, p.best_value));
             progress.batch(
+                p.iteration,
                 p.evaluations as u64,
                 "best V̂",
                 p.best_value,

@@ -14,7 +14,7 @@ use crate::objective::{BackendSpec, build_evaluator};
 use crate::optimizer::{Hyperparameters, OptimizerName, build_optimizer};
 use crate::progress::ProgressView;
 use crate::reinforce::reinforce;
-use crate::run::{RunDir, Trained, optimize, report, write_atomically};
+use crate::run::{HeldoutChecks, RunDir, Trained, optimize, report, write_atomically};
 use crate::scaling::Scaling;
 
 /// Everything a training run is made of.
@@ -34,6 +34,9 @@ pub struct TrainConfig {
     pub budget: usize,
     /// Held-out scenarios for the final report (same seed, disjoint streams).
     pub heldout: usize,
+    /// Batches between checks of the best point on the held-out scenarios during the
+    /// run (0: at the end only).
+    pub heldout_every: usize,
     /// The run directory.
     pub out: PathBuf,
     /// Continue the run whose checkpoint is in `out`.
@@ -46,7 +49,7 @@ pub struct TrainConfig {
     pub flags: Vec<(String, crate::config_file::FlagValue)>,
 }
 
-/// What a run reports, as `summary.json` holds it.
+/// What a run reports, as `summary.json` holds it (and, printed, where its page is).
 #[derive(Clone, Debug, Serialize)]
 pub struct TrainSummary {
     /// V̂ on the training scenarios.
@@ -168,7 +171,8 @@ fn claim_run_dir(out: &Path, replaced: &[PathBuf]) -> Result<(), SessionError> {
 }
 
 /// Runs `config` to the end and writes the run directory: `task.json`,
-/// `history.jsonl` and `history.csv`, `checkpoint.bin`, `policy.json` and `summary.json`.
+/// `history.jsonl` and `history.csv`, `checkpoint.bin`, `best_policy.json`,
+/// `policy.json`, `summary.json` and `config.toml`, then its plots and page.
 pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
     let out = &config.out;
     let replaced = other_run_files(out, config.resume, config.overwrite)?;
@@ -199,6 +203,12 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
             ));
         }
         crate::reinforce::check_settings(&config.settings)?;
+        if config.heldout_every > 0 {
+            return Err(SessionError::setting(
+                "--heldout-every",
+                "is for PEGASUS optimizers: reinforce is checked on the held-out scenarios at the end",
+            ));
+        }
         claim_run_dir(out, &replaced)?;
         write_json(&out.join("task.json"), spec)?;
         let mut dir = RunDir::open(out, identity, None)?;
@@ -268,6 +278,10 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
                     faulted,
                     config.budget,
                     Some(&mut dir),
+                    Some(HeldoutChecks {
+                        scenarios: heldout,
+                        every: config.heldout_every,
+                    }),
                     &mut progress,
                 )?
             }
