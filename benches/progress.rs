@@ -10,44 +10,18 @@
 //! default 15).
 
 use std::io::Read;
-use std::os::fd::{FromRawFd, OwnedFd};
 use std::process::{Command, Stdio};
 use std::time::Instant;
+
+#[path = "../tests/common/pseudo_terminal.rs"]
+mod pseudo_terminal;
+use pseudo_terminal::pseudo_terminal;
 
 #[derive(Clone, Copy, PartialEq)]
 enum Shown {
     Bar,
     Lines,
     Nothing,
-}
-
-/// A pseudo-terminal of 160 columns: (the side read here, the side the run writes to).
-fn pseudo_terminal() -> (std::fs::File, OwnedFd) {
-    let (mut reader, mut writer) = (-1, -1);
-    let size = libc::winsize {
-        ws_row: 40,
-        ws_col: 160,
-        ws_xpixel: 0,
-        ws_ypixel: 0,
-    };
-    // SAFETY: openpty writes two new descriptors and reads the window size.
-    let opened = unsafe {
-        libc::openpty(
-            &mut reader,
-            &mut writer,
-            std::ptr::null_mut(),
-            std::ptr::null(),
-            &size,
-        )
-    };
-    assert_eq!(opened, 0, "openpty: {}", std::io::Error::last_os_error());
-    // SAFETY: both descriptors were just opened and are owned by nothing else.
-    unsafe {
-        (
-            std::fs::File::from_raw_fd(reader),
-            OwnedFd::from_raw_fd(writer),
-        )
-    }
 }
 
 /// Drains `from` on a thread of its own; the bytes read, once it ends.

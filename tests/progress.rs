@@ -2,9 +2,9 @@
 //! pseudo-terminal), a line per batch anywhere else, nothing with `--quiet`.
 
 use std::io::Read;
-use std::os::fd::{FromRawFd, OwnedFd};
 use std::process::Stdio;
 
+use crate::common::pseudo_terminal::pseudo_terminal;
 use crate::common::{Scratch, pegasus, run};
 
 /// A short cmaes run into `out`, with `extra` flags (later flags win).
@@ -22,37 +22,6 @@ fn run_train(out: &str, extra: &[&str]) -> std::process::Output {
         .iter()
         .map(String::as_str)
         .collect::<Vec<_>>())
-}
-
-/// A pseudo-terminal: (the side the test reads, the side the child writes to).
-fn pseudo_terminal() -> (std::fs::File, OwnedFd) {
-    let (mut reader, mut writer) = (-1, -1);
-    // A terminal of 160 columns, as a person's would be.
-    let size = libc::winsize {
-        ws_row: 40,
-        ws_col: 160,
-        ws_xpixel: 0,
-        ws_ypixel: 0,
-    };
-    // SAFETY: openpty writes two new descriptors into the pointers given and reads
-    // the window size; no name or termios is passed.
-    let opened = unsafe {
-        libc::openpty(
-            &mut reader,
-            &mut writer,
-            std::ptr::null_mut(),
-            std::ptr::null(),
-            &size,
-        )
-    };
-    assert_eq!(opened, 0, "openpty: {}", std::io::Error::last_os_error());
-    // SAFETY: both descriptors were just opened and are owned by nothing else.
-    unsafe {
-        (
-            std::fs::File::from_raw_fd(reader),
-            OwnedFd::from_raw_fd(writer),
-        )
-    }
 }
 
 #[test]

@@ -1,5 +1,7 @@
 //! Helpers: run the binary, scratch directories, JSON output.
 
+pub mod pseudo_terminal;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
