@@ -184,9 +184,6 @@ pub struct EvalArgs {
     pub episodes: bool,
     #[command(flatten)]
     pub show: ShowArgs,
-    /// Print one JSON object.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// A value parser for one of `names`, each turned into its value by `find`: clap
@@ -334,8 +331,8 @@ pub struct TrainArgs {
     pub optimizer: OptimizerName,
     #[command(flatten)]
     pub search: SearchArgs,
-    /// Directory for policy.json, summary.json, history.jsonl, checkpoint.bin and task.json
-    /// (created if missing).
+    /// Directory for policy.json, summary.json, the history, the checkpoint, the plots
+    /// and report.html (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// TOML file of these flags by their long names (`scenarios = 64`); flags given
@@ -368,14 +365,14 @@ pub struct TrainArgs {
     pub heldout_every: usize,
     #[command(flatten)]
     pub show: ShowArgs,
+}
+
+/// How a long command shows its progress on stderr and its result on stdout.
+#[derive(Debug, Args)]
+pub struct ShowArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-}
-
-/// How a long command shows its progress on stderr.
-#[derive(Debug, Args)]
-pub struct ShowArgs {
     /// auto: a bar on a terminal, a line per batch otherwise; plain: a line per batch;
     /// none: no progress, warnings still (`--progress` alone: plain).
     #[arg(long, value_name = "HOW", default_value = "auto", num_args = 0..=1, default_missing_value = "plain", value_parser = progress_mode())]
@@ -398,10 +395,10 @@ impl ShowArgs {
 }
 
 fn progress_mode() -> impl TypedValueParser<Value = ProgressMode> {
-    PossibleValuesParser::new(["auto", "plain", "none"]).map(|name| match name.as_str() {
-        "plain" => ProgressMode::Plain,
-        "none" => ProgressMode::Off,
-        _ => ProgressMode::Auto,
+    one_of(["auto", "plain", "none"], |name| match name {
+        "plain" => Some(ProgressMode::Plain),
+        "none" => Some(ProgressMode::Off),
+        _ => Some(ProgressMode::Auto),
     })
 }
 
@@ -432,9 +429,6 @@ pub struct CompareArgs {
     pub svg: Option<PathBuf>,
     #[command(flatten)]
     pub show: ShowArgs,
-    /// Print one JSON object.
-    #[arg(long)]
-    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -511,9 +505,6 @@ pub struct BenchArgs {
     pub workers: usize,
     #[command(flatten)]
     pub show: ShowArgs,
-    /// Print one JSON object.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// The run a farm worker joins and its slot; the task comes through shared memory.

@@ -24,15 +24,14 @@ fn show<T: serde::Serialize + std::fmt::Display>(report: &T, as_json: bool) -> R
     Ok(pegasus_session::show(report, as_json)?)
 }
 
-/// Prints `report` unless `--quiet`.
+/// Prints `report` as `--json` says, unless `--quiet`.
 fn show_unless_quiet<T: serde::Serialize + std::fmt::Display>(
     report: &T,
-    as_json: bool,
-    show_args: &ShowArgs,
+    shown: &ShowArgs,
 ) -> Result<()> {
-    match show_args.quiet {
+    match shown.quiet {
         true => Ok(()),
-        false => show(report, as_json),
+        false => show(report, shown.json),
     }
 }
 
@@ -66,7 +65,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let report = pegasus_session::evaluate_policy(
         &spec, &backend, &theta, &scenarios, payoffs, episodes, progress,
     )?;
-    show_unless_quiet(&report, args.json, &args.show)
+    show_unless_quiet(&report, &args.show)
 }
 
 /// `flags`: what `train` was given, for the run's `config.toml`.
@@ -88,7 +87,7 @@ pub fn train(args: &TrainArgs, flags: Vec<(String, FlagValue)>) -> Result<()> {
         progress: args.show.mode(),
         flags,
     })?;
-    show_unless_quiet(&summary, args.json, &args.show)
+    show_unless_quiet(&summary, &args.show)
 }
 
 pub fn compare(args: &CompareArgs) -> Result<()> {
@@ -104,7 +103,7 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
         args.show.mode(),
         args.svg.as_deref(),
     )?;
-    show_unless_quiet(&comparison, args.json, &args.show)
+    show_unless_quiet(&comparison, &args.show)
 }
 
 pub fn plot(args: &PlotArgs) -> Result<()> {
@@ -141,7 +140,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         mpi: (args.backend == BackendKind::Mpi).then_some((args.local, args.workers)),
         progress: args.show.mode(),
     })?;
-    show_unless_quiet(&report, args.json, &args.show)
+    show_unless_quiet(&report, &args.show)
 }
 
 pub fn lqg_optimum(args: &LqgOptimumArgs) -> Result<()> {

@@ -23,7 +23,7 @@ pub fn expand(args: Vec<OsString>, train: &clap::Command) -> Result<Vec<OsString
     if args.get(1).is_none_or(|a| a != "train") {
         return Ok(args);
     }
-    let Some(path) = config_path(&args[2..]) else {
+    let Some(path) = pegasus_session::config_path(&args[2..]) else {
         return Ok(args);
     };
     let known: Vec<&str> = (train.get_arguments())
@@ -32,20 +32,6 @@ pub fn expand(args: Vec<OsString>, train: &clap::Command) -> Result<Vec<OsString
         .collect();
     let flags = pegasus_session::flags_of_file(Path::new(&path), &known)?;
     Ok([&args[..2], &flags, &args[2..]].concat())
-}
-
-/// The value of `--config` among `args`, if given.
-fn config_path(args: &[OsString]) -> Option<OsString> {
-    let mut args = args.iter();
-    while let Some(arg) = args.next() {
-        if arg == "--config" {
-            return args.next().cloned();
-        }
-        if let Some(path) = arg.to_str().and_then(|a| a.strip_prefix("--config=")) {
-            return Some(path.into());
-        }
-    }
-    None
 }
 
 /// The flags `matches` gave `train`, defaults included, by long name.

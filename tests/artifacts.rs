@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
-use crate::common::{Scratch, assert_user_error, run, run_json};
+use crate::common::{Scratch, assert_user_error, run, run_json, run_json_words};
 
 /// The training series' colour (pegasus-report's style): `#1F5AA0`.
 const TRAINING: &str = "#1F5AA0";
@@ -37,10 +37,7 @@ fn train(dir: &Scratch, name: &str) -> String {
 fn train_with(dir: &Scratch, name: &str, extra: &[&str]) -> String {
     let out = dir.join(name);
     let fixed = "train --env pendulum --scenarios 8 --seed 2 --horizon 60 --optimizer nelder-mead --budget 80 --heldout-scenarios 100 --json";
-    let mut args: Vec<&str> = fixed.split_whitespace().collect();
-    args.extend(["--out", &out]);
-    args.extend(extra);
-    let summary = run_json(&args);
+    let summary = run_json_words(fixed, &[&["--out", &out][..], extra].concat());
     assert!(
         summary["report"]
             .as_str()
@@ -185,10 +182,10 @@ fn plot_of_a_directory_without_a_finished_run_is_one_line() {
 fn a_reinforce_run_plots_its_mean_return_against_episodes() {
     let dir = Scratch::new("artifacts-reinforce");
     let out = dir.join("run");
-    let args = "train --env cartpole --scenarios 4 --seed 1 --horizon 50 --optimizer reinforce --budget 64 --heldout-scenarios 30 --json";
-    let mut args: Vec<&str> = args.split_whitespace().collect();
-    args.extend(["--out", &out]);
-    run_json(&args);
+    run_json_words(
+        "train --env cartpole --scenarios 4 --seed 1 --horizon 50 --optimizer reinforce --budget 64 --heldout-scenarios 30 --json",
+        &["--out", &out],
+    );
     let text = std::fs::read_to_string(format!("{out}/curve.svg")).unwrap();
     assert!(
         text.contains("mean return of the batch"),
@@ -205,10 +202,10 @@ fn a_reinforce_run_plots_its_mean_return_against_episodes() {
 fn compare_and_landscape_draw_one_series_per_optimizer_and_per_kind_of_point() {
     let dir = Scratch::new("artifacts-compare");
     let svg = dir.join("compare.svg");
-    let args = "compare --env lqg --scenarios 8 --seed 1 --rollouts 800 --optimizers fd,nelder-mead,random-search --heldout-scenarios 20 --json";
-    let mut args: Vec<&str> = args.split_whitespace().collect();
-    args.extend(["--svg", &svg]);
-    run_json(&args);
+    run_json_words(
+        "compare --env lqg --scenarios 8 --seed 1 --rollouts 800 --optimizers fd,nelder-mead,random-search --heldout-scenarios 20 --json",
+        &["--svg", &svg],
+    );
     let lines = polylines_by_colour(&svg);
     let series: Vec<_> = lines.iter().filter(|&(_, &n)| n == 2).collect();
     assert_eq!(
@@ -218,10 +215,10 @@ fn compare_and_landscape_draw_one_series_per_optimizer_and_per_kind_of_point() {
     );
 
     let line = dir.join("line.svg");
-    let args = "landscape --env lqg --scenarios 8 --seed 1 --points 9 --json";
-    let mut args: Vec<&str> = args.split_whitespace().collect();
-    args.extend(["--svg", &line]);
-    run_json(&args);
+    run_json_words(
+        "landscape --env lqg --scenarios 8 --seed 1 --points 9 --json",
+        &["--svg", &line],
+    );
     let text = std::fs::read_to_string(&line).unwrap();
     let document = roxmltree::Document::parse(&text).unwrap();
     let dots = (document.descendants())
@@ -244,14 +241,11 @@ fn chromium() -> Option<&'static str> {
             .output()
             .is_ok_and(|o| o.status.success())
     });
-    if found.is_none() {
-        assert!(
-            std::env::var_os("PEGASUS_REQUIRE_CHROMIUM").is_none(),
-            "PEGASUS_REQUIRE_CHROMIUM is set and chromium is not installed"
-        );
-        eprintln!("skipped: chromium is not installed (apt-get install chromium)");
-    }
-    found
+    crate::common::or_skip(
+        found,
+        "PEGASUS_REQUIRE_CHROMIUM",
+        "chromium (apt-get install chromium)",
+    )
 }
 
 /// Loads report.html into a page of its own beside it, and writes into that page how

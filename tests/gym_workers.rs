@@ -23,14 +23,11 @@ fn python() -> Option<PathBuf> {
     let found = std::env::var_os("PEGASUS_PYTHON")
         .map(PathBuf::from)
         .or_else(|| venv.exists().then_some(venv));
-    if found.is_none() {
-        assert!(
-            std::env::var_os("PEGASUS_REQUIRE_PYTHON").is_none(),
-            "no Python for the gym tests: run scripts/test, which makes target/py"
-        );
-        eprintln!("skipped: no Python with gymnasium (scripts/test makes target/py)");
-    }
-    found
+    crate::common::or_skip(
+        found,
+        "PEGASUS_REQUIRE_PYTHON",
+        "Python with gymnasium (target/py)",
+    )
 }
 
 const CARTPOLE_POLICY: &str = r#"{"kind": "linear", "input_dim": 4, "output_dim": 1,

@@ -58,6 +58,29 @@ pub fn run_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
 }
 
+/// Runs `pegasus` with the flags of `words` (split at spaces) and then `extra`,
+/// asserts success and parses stdout as one JSON object.
+pub fn run_json_words(words: &str, extra: &[&str]) -> serde_json::Value {
+    let args: Vec<&str> = words
+        .split_whitespace()
+        .chain(extra.iter().copied())
+        .collect();
+    run_json(&args)
+}
+
+/// `found`, or a skip: a missing tool is allowed unless the environment variable
+/// `required` is set (scripts/test sets it), where it fails the test.
+pub fn or_skip<T>(found: Option<T>, required: &str, what: &str) -> Option<T> {
+    if found.is_none() {
+        assert!(
+            std::env::var_os(required).is_none(),
+            "{required} is set and there is no {what}"
+        );
+        eprintln!("skipped: no {what} (scripts/test installs it)");
+    }
+    found
+}
+
 /// Asserts a failed run whose stderr is a single line containing `needle`, after the
 /// progress lines of the batches it ran, if any.
 pub fn assert_user_error(output: Output, needle: &str) {

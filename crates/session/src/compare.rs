@@ -208,7 +208,7 @@ pub fn compare(
     let scaling = Scaling::for_run(settings, &class, evaluator.task().simulator());
     let mut rows = Vec::with_capacity(optimizers.len());
     if let Some(path) = svg {
-        crate::landscape::check_svg_path(path)?;
+        crate::plot::check_svg_path(path)?;
     }
     let total = (rollouts as u64).saturating_mul(optimizers.len() as u64);
     let mut view = ProgressView::new(progress, total, "rollouts", 1);
@@ -278,7 +278,7 @@ pub fn compare(
         results: rows,
     };
     if let Some(path) = svg {
-        crate::landscape::write_svg(path, comparison.svg())?;
+        crate::plot::write_svg(path, comparison.svg())?;
     }
     Ok(comparison)
 }

@@ -141,3 +141,17 @@ pub fn write_config(path: &Path, flags: &[(String, FlagValue)]) -> Result<(), Se
     );
     crate::run::write_atomically(path, text.as_bytes())
 }
+
+/// The value of `--config` among `args` (`--config FILE` or `--config=FILE`), if given.
+pub fn config_path(args: &[OsString]) -> Option<OsString> {
+    let mut args = args.iter();
+    while let Some(arg) = args.next() {
+        if arg == "--config" {
+            return args.next().cloned();
+        }
+        if let Some(path) = arg.to_str().and_then(|a| a.strip_prefix("--config=")) {
+            return Some(path.into());
+        }
+    }
+    None
+}

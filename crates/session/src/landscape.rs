@@ -41,7 +41,7 @@ pub fn landscape(
     span: f64,
     svg: &std::path::Path,
 ) -> Result<Landscape, SessionError> {
-    check_svg_path(svg)?;
+    crate::plot::check_svg_path(svg)?;
     let what = format!("--points {points} × {} scenarios", spec.scenarios.count);
     let held = (spec.scenarios.count).min(1 << pegasus_core::reduction::MAX_PIECE_LEVEL);
     crate::limits::check_table_fits(points, held, &what)?;
@@ -106,38 +106,8 @@ pub fn landscape(
         fixed,
         fresh,
     };
-    write_svg(svg, line.svg_text())?;
+    crate::plot::write_svg(svg, line.svg_text())?;
     Ok(line)
-}
-
-/// Refuses an SVG path whose directory is missing before any work is done, so that a
-/// typo costs nothing.
-pub(crate) fn check_svg_path(path: &std::path::Path) -> Result<(), SessionError> {
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
-    match parent {
-        Some(dir) if !dir.is_dir() => Err(SessionError::setting(
-            "--svg",
-            format!(
-                "{}: the directory {} does not exist",
-                path.display(),
-                dir.display()
-            ),
-        )),
-        _ => Ok(()),
-    }
-}
-
-/// Writes an SVG the user named: in place, not through a rename, since the path may be
-/// a device, a pipe or a link that must stay what it is.
-pub(crate) fn write_svg(
-    path: &std::path::Path,
-    svg: Result<String, pegasus_report::PlotError>,
-) -> Result<(), SessionError> {
-    let svg = svg.map_err(|source| SessionError::Plot {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    std::fs::write(path, svg).map_err(SessionError::io("write --svg", path))
 }
 
 impl Landscape {

@@ -72,7 +72,7 @@ mod train;
 pub use bench::{BackendFigures, BenchConfig, BenchReport, RoundTrip, bench, mpi_backend};
 pub use checkpoint::{Checkpoint, CheckpointError, FORMAT_VERSION, MAGIC};
 pub use compare::{CompareRow, Comparison, compare};
-pub use config_file::{ConfigFileError, FlagValue, flags_of_file, write_config};
+pub use config_file::{ConfigFileError, FlagValue, config_path, flags_of_file, write_config};
 pub use error::{SessionError, signal_name};
 pub use eval::{EpisodeReport, EvalReport, evaluate_policy};
 pub use exit::{exit_for, one_line, report_panics_in_one_line, show};

@@ -1,7 +1,8 @@
 //! `plot`: a finished run directory's pictures and page, drawn from the files the run
 //! left: `curve.svg` from its history, `heldout.svg` from its policy replayed on the
 //! held-out scenarios, and `report.html` holding both with the summary, the
-//! optimizer's notes, the task and the config.
+//! optimizer's notes, the task and the config; and the writing of the SVGs other
+//! commands are asked for (`--svg`).
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -95,6 +96,36 @@ pub fn plot_run(dir: &Path) -> Result<Plotted, SessionError> {
     });
     write(REPORT, &page)?;
     Ok(Plotted { files, left_out })
+}
+
+/// Refuses an SVG path whose directory is missing before any work is done, so that a
+/// typo costs nothing.
+pub(crate) fn check_svg_path(path: &std::path::Path) -> Result<(), SessionError> {
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    match parent {
+        Some(dir) if !dir.is_dir() => Err(SessionError::setting(
+            "--svg",
+            format!(
+                "{}: the directory {} does not exist",
+                path.display(),
+                dir.display()
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Writes an SVG the user named: in place, not through a rename, since the path may be
+/// a device, a pipe or a link that must stay what it is.
+pub(crate) fn write_svg(
+    path: &std::path::Path,
+    svg: Result<String, pegasus_report::PlotError>,
+) -> Result<(), SessionError> {
+    let svg = svg.map_err(|source| SessionError::Plot {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    std::fs::write(path, svg).map_err(SessionError::io("write --svg", path))
 }
 
 /// The files of a finished run, read.

@@ -23,6 +23,13 @@ pub enum ProgressMode {
     Quiet,
 }
 
+impl ProgressMode {
+    /// Whether warnings reach stderr: all but `Quiet`.
+    pub fn shows_warnings(self) -> bool {
+        self != ProgressMode::Quiet
+    }
+}
+
 /// The longest the bar's message goes without being rebuilt.
 const REDRAW: Duration = Duration::from_millis(100);
 
@@ -83,7 +90,7 @@ impl ProgressView {
             last_message: None,
             heldout: None,
             label: String::new(),
-            warnings: mode != ProgressMode::Quiet,
+            warnings: mode.shows_warnings(),
         }
     }
 
@@ -102,11 +109,6 @@ impl ProgressView {
             view.shown = Shown::Bar(bar);
         }
         view
-    }
-
-    /// Shows nothing: for runs inside other commands' own progress.
-    pub fn hidden() -> ProgressView {
-        ProgressView::new(ProgressMode::Quiet, 0, "", 1)
     }
 
     /// Starts a part of the work (one optimizer of a comparison) at `base` steps, its

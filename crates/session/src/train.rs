@@ -332,7 +332,7 @@ pub fn train(config: &TrainConfig) -> Result<TrainSummary, SessionError> {
     let report = match crate::plot::plot_run(out) {
         Ok(_) => Some(out.join(crate::plot::REPORT).display().to_string()),
         Err(e) => {
-            if config.progress != crate::progress::ProgressMode::Quiet {
+            if config.progress.shows_warnings() {
                 crate::run::tell_user(format_args!(
                     "warning: the run is complete, but its plots were not drawn ({}); pegasus plot {} draws them",
                     crate::exit::one_line(&e),
