@@ -41,7 +41,7 @@ pub enum Command {
         pegasus lqg-optimum --env-config system.json --policy run/policy.json --json")]
     LqgOptimum(LqgOptimumArgs),
     /// Throughput of the backends on one workload.
-    #[command(after_help = "Example:\n  pegasus bench --json")]
+    #[command(after_help = "Examples:\n  pegasus bench --json\n  pegasus bench --kernels --json")]
     Bench(BenchArgs),
     /// A farm worker (started by the coordinator, not by hand).
     #[command(hide = true)]
@@ -466,12 +466,16 @@ fn positive_count(text: &str) -> Result<usize, String> {
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Environment id.
-    #[arg(long, value_name = "ID", default_value = "cartpole")]
-    pub env: String,
-    /// Scenarios per batch.
-    #[arg(long, value_name = "M", default_value_t = 4096, value_parser = positive_count)]
-    pub scenarios: usize,
+    /// Measure each environment's payoff kernel on one core instead of the backends:
+    /// the scalar kernel against lanes on every instruction set this CPU has.
+    #[arg(long, conflicts_with_all = ["policy", "horizon", "farm_workers", "threads", "round_trips", "backend", "local", "workers"])]
+    pub kernels: bool,
+    /// Environment id [default: cartpole; with --kernels, every environment].
+    #[arg(long, value_name = "ID")]
+    pub env: Option<String>,
+    /// Scenarios per batch [default: 4096; with --kernels, 256].
+    #[arg(long, value_name = "M", value_parser = positive_count)]
+    pub scenarios: Option<usize>,
     /// Steps per episode [default: the environment's].
     #[arg(long, value_name = "H", value_parser = positive_count)]
     pub horizon: Option<usize>,
@@ -479,7 +483,7 @@ pub struct BenchArgs {
     #[arg(long, value_name = "K", default_value_t = 16, value_parser = positive_count)]
     pub candidates: usize,
     /// Policy to perturb into the candidates [default: cartpole's built-in balancing
-    /// policy, zeros elsewhere].
+    /// policy, the helicopter's hovering one, zeros elsewhere].
     #[arg(long, value_name = "FILE")]
     pub policy: Option<PathBuf>,
     /// Farm worker counts to measure.

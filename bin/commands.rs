@@ -122,11 +122,20 @@ pub fn landscape(args: &LandscapeArgs) -> Result<()> {
 }
 
 pub fn bench(args: &BenchArgs) -> Result<()> {
+    if args.kernels {
+        let report = pegasus_session::bench_kernels(&pegasus_session::KernelBenchConfig {
+            envs: args.env.iter().cloned().collect(),
+            scenarios: args.scenarios.unwrap_or(256),
+            candidates: args.candidates,
+            repeats: args.repeats,
+        })?;
+        return show_unless_quiet(&report, &args.show);
+    }
     let (spec, thetas) = BenchConfig::workload(
-        &args.env,
+        args.env.as_deref().unwrap_or("cartpole"),
         args.policy.as_deref(),
         args.horizon,
-        args.scenarios,
+        args.scenarios.unwrap_or(4096),
         args.candidates,
     )?;
     let report = pegasus_session::bench(&BenchConfig {

@@ -1,18 +1,35 @@
 //! The invariant, written once over every backend: the same task, θ and scenarios
 //! give the same f64s, bit for bit, on serial, threads, the farm and MPI ranks,
-//! whatever the scheduling, the noise cache, K, m, or a worker killed mid-batch.
+//! whatever the scheduling, the noise cache, K, m, or a worker killed mid-batch, and
+//! whatever lanes compute them: the reference is also computed by the scalar kernel,
+//! and farm workers and MPI ranks run on other instruction sets (`PEGASUS_ISA`) than
+//! the coordinator.
 
 use std::sync::Mutex;
 use std::time::Duration;
 
-use pegasus_core::{Evaluator, PolicyKind, PolicySpec, ScenarioSet, TaskSpec};
+use pegasus_core::{
+    Evaluation, Evaluator, Isa, NoiseCache, PolicyKind, PolicySpec, ScenarioSet, TaskSpec,
+};
 use pegasus_session::{BackendKind, BackendSpec, FarmSettings, build_evaluator};
 
-/// Every backend under test, in one place; the first is the reference.
+/// Every backend under test, in one place; the first is the reference. Farm `W`'s
+/// workers step lanes of [`isa_for`]`(W)`.
 fn backends() -> Vec<BackendSpec> {
     let threads = (1..=3).map(|t| backend(BackendKind::Inproc, t));
-    let farms = (1..=4).map(|w| backend(BackendKind::Farm, w));
+    let farms = (1..=4).map(|w| {
+        let mut farm = backend(BackendKind::Farm, w);
+        farm.farm.worker_env = vec![("PEGASUS_ISA".into(), isa_for(w).name().into())];
+        farm
+    });
     threads.chain(farms).collect()
+}
+
+/// The instruction set the processes of a layout of `n` workers or ranks run: each
+/// this CPU has, in turn, scalar first.
+fn isa_for(n: usize) -> Isa {
+    let available = Isa::available();
+    available[(n - 1) % available.len()]
 }
 
 fn backend(kind: BackendKind, workers: usize) -> BackendSpec {
@@ -26,7 +43,9 @@ fn backend(kind: BackendKind, workers: usize) -> BackendSpec {
 }
 
 fn name(b: &BackendSpec) -> String {
-    format!("{:?} {}", b.kind, b.workers)
+    let isa = b.farm.worker_env.iter().map(|(_, v)| v.to_string_lossy());
+    let isa: String = isa.map(|v| format!(" on {v}")).collect();
+    format!("{:?} {}{isa}", b.kind, b.workers)
 }
 
 fn spec(env: &str, m: usize) -> TaskSpec {
@@ -179,6 +198,33 @@ fn all_case_bits(build: &mut dyn FnMut(&TaskSpec) -> Box<dyn Evaluator>) -> Vec<
     bits
 }
 
+/// A payoff case's values and standard errors from the scalar kernel (one scenario
+/// at a time, no lanes), reduced by [`Evaluation::from_payoffs`]; `None` for a
+/// statistics case.
+fn scalar_kernel_bits(case: &Case) -> Option<Vec<u64>> {
+    if case.statistics {
+        return None;
+    }
+    let task = pegasus_envs::build_task(&spec(case.env, 64))
+        .expect("task")
+        .with_isa(Isa::Scalar);
+    let m = case.scenarios.count;
+    let mut payoffs = vec![0.0; case.thetas.len() / task.dim() * m];
+    let steps = task.payoffs(
+        &case.scenarios,
+        &case.thetas,
+        0..m,
+        &mut NoiseCache::new(0),
+        &mut payoffs,
+    );
+    let evaluation = Evaluation::from_payoffs(m, payoffs, steps);
+    let mut all = bits(evaluation.values().expect("finite"));
+    for c in 0..evaluation.candidates() {
+        all.push(evaluation.standard_error(c).map_or(0, f64::to_bits));
+    }
+    Some(all)
+}
+
 fn case_bits(evaluator: &mut dyn Evaluator, case: &Case) -> Vec<u64> {
     if !case.statistics {
         return batch_bits(evaluator, &case.scenarios, &case.thetas);
@@ -203,6 +249,11 @@ fn every_backend_gives_the_same_bits_on_every_case() {
     let reference_spec = layouts.next().expect("a reference backend");
     let reference =
         all_case_bits(&mut |spec| build_evaluator(spec, &reference_spec).expect("build"));
+    for (case, expected) in cases().iter().zip(&reference) {
+        if let Some(scalar) = scalar_kernel_bits(case) {
+            assert_eq!(&scalar, expected, "the scalar kernel: {}", case.name);
+        }
+    }
     let compare = |what: &str, got: Vec<Vec<u64>>| {
         for (case, (got, expected)) in cases().iter().zip(got.iter().zip(&reference)) {
             assert_eq!(got, expected, "{what}: {}", case.name);
@@ -281,7 +332,8 @@ fn worker_children() -> Vec<u32> {
 #[test]
 fn a_worker_killed_mid_batch_changes_no_bits() {
     let _one_farm_at_a_time = FARMS.lock().unwrap_or_else(|e| e.into_inner());
-    let spec = spec("cartpole", 8000);
+    // Long enough that a kill 100 ms in lands mid-batch on 8 lanes of AVX-512 too.
+    let spec = spec("cartpole", 24_000);
     let thetas: Vec<f64> = (0..4)
         .flat_map(|c| pegasus_envs::BALANCING_POLICY.map(|w| w * (1.0 + 0.01 * c as f64)))
         .collect();
@@ -300,7 +352,7 @@ fn a_worker_killed_mid_batch_changes_no_bits() {
         assert_eq!(workers.len(), b.workers, "{}", name(&b));
         let victim = workers[0];
         let killer = std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_millis(150));
+            std::thread::sleep(Duration::from_millis(100));
             unsafe { libc::kill(victim as i32, libc::SIGKILL) };
         });
         let got = batch_bits(farm.as_mut(), &spec.scenarios, &thetas);
@@ -381,6 +433,7 @@ pub mod mpi {
             ])
             .args(["--test-threads", "1", "--quiet", "--nocapture"])
             .env(LAYOUT_VAR, format!("{:?},{}", layout.local, layout.workers))
+            .env("PEGASUS_ISA", super::isa_for(layout.ranks).name())
             .env(OUT_VAR, &out);
         let output = crate::common::finish(command.spawn().expect("mpirun"), 120);
         assert!(

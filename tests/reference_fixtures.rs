@@ -4,15 +4,15 @@
 //! `bicycle` from RLLib's `RandlovBike.h`, a port of Randløv's `bike.c`. Each file's
 //! first line says how it was recorded and what its fields are; the noise is off.
 //!
-//! Both replay bit for bit (worst relative error 0), so the tolerance is 0: a change
-//! that moves one bit of these dynamics shows here. The old body-frame crash test
-//! failed 20 of the helicopter's 300 verdicts; the old RLPy-style heading put every one
-//! of the bicycle's 200 next states beyond 10⁻⁹.
+//! The bicycle replays bit for bit (worst relative error 0). The helicopter's `sin` and
+//! `cos` are now pegasus-lanes' own (the same bits on every machine and in every lane
+//! width), within 1 ulp of the libm the transcription was recorded with, so it
+//! replays within the worst relative error measured on its fixture. Either way a
+//! change that moves one bit of these dynamics shows here. The old body-frame crash
+//! test failed 20 of the helicopter's 300 verdicts; the old RLPy-style heading put
+//! every one of the bicycle's 200 next states beyond 10⁻⁹.
 
 use crate::common::{fixture, run_with_input};
-
-/// The largest relative error allowed: none.
-const TOLERANCE: f64 = 0.0;
 
 /// `|got − want| / |want|`, or `|got|` where `want` is 0.
 fn relative_error(got: f64, want: f64) -> f64 {
@@ -30,9 +30,10 @@ fn number(value: &serde_json::Value, what: &str, line: usize) -> f64 {
 }
 
 /// Feeds every transition of `file` to `sim step --env env`; checks each next state
-/// (and, with `rewards`, each reward) within [`TOLERANCE`] and each `terminated`
-/// exactly. Returns the worst relative error and how many records had ended.
-fn replay(env: &str, file: &str, rewards: bool) -> (f64, usize) {
+/// (and, with `rewards`, each reward) within the relative error `tolerance` and each
+/// `terminated` exactly. Returns the worst relative error and how many records had
+/// ended.
+fn replay(env: &str, file: &str, rewards: bool, tolerance: f64) -> (f64, usize) {
     let text = std::fs::read_to_string(fixture(file)).expect("read fixture");
     let mut lines = text.lines();
     let header: serde_json::Value =
@@ -83,7 +84,7 @@ fn replay(env: &str, file: &str, rewards: bool) -> (f64, usize) {
         for (what, g, w) in pairs {
             let error = relative_error(g, w);
             assert!(
-                error <= TOLERANCE,
+                error <= tolerance,
                 "line {line}: {what} {g} against {w} (relative error {error:e})\n\
                  got {got}\nwant {want}"
             );
@@ -107,8 +108,10 @@ fn the_helicopter_replays_the_2008_competition_code() {
         "helicopter-hover",
         "reference/helicopter_hover_2008.jsonl",
         true,
+        2.6e-16,
     );
-    assert_eq!(worst, 0.0);
+    // Measured: 2.52e-16, about one ulp, on a quaternion component.
+    assert!(worst <= 2.6e-16, "worst {worst:e}");
     assert_eq!(ended, 105, "the fixture exercises the crash verdicts");
 }
 
@@ -117,6 +120,6 @@ fn the_bicycle_replays_randlovs_bike_c() {
     // 200 transitions; the reward constants differ between ports, so only the next
     // state and the verdict are compared. 75 of them move the back tyre to close the
     // frame's length.
-    let (worst, _) = replay("bicycle", "reference/bicycle_randlov.jsonl", false);
+    let (worst, _) = replay("bicycle", "reference/bicycle_randlov.jsonl", false, 0.0);
     assert_eq!(worst, 0.0);
 }

@@ -14,6 +14,7 @@ mod first_contact;
 mod gym_workers;
 mod gymnasium_fixtures;
 mod hostile_input;
+mod lanes;
 mod lqg;
 #[cfg(feature = "mpi")]
 mod mpi_faults;

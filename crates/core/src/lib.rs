@@ -58,6 +58,7 @@
 
 mod evaluation;
 mod foreign;
+mod lane_rollout;
 mod normal;
 mod policy;
 pub mod reduction;
@@ -78,7 +79,9 @@ pub use foreign::{
     FOREIGN_DEFAULT_HORIZON, ForeignActions, ForeignSpaces, GYM_PREFIX, interface_numbers,
     is_foreign,
 };
+pub use lane_rollout::InLanes;
 pub use normal::standard_normal_quantile;
+pub use pegasus_lanes::{Isa, Lane};
 pub use policy::{
     LayerFile, MAX_LAYERS, MAX_WIDTH, PolicyClass, PolicyError, PolicyFile, PolicyKind, StepView,
     logistic, softmax,
@@ -90,7 +93,8 @@ pub use scenario::{
 };
 pub use schedule::PieceQueues;
 pub use simulator::{
-    ActionSpace, InputError, Payoff, Simulator, Transition, validate_action, validate_state_numbers,
+    ActionSpace, InputError, LaneSimulator, LaneTransition, Payoff, Simulator, Transition,
+    validate_action, validate_state_numbers,
 };
 pub use spec::{PolicySpec, SpecError, TaskSpec};
 pub use statistics::ObservationStatistics;

@@ -6,42 +6,52 @@
 //! every normal costs exactly one number of the stream. That fixed consumption is
 //! what lets any process jump straight to step `t` of scenario `i`; rejection
 //! samplers (ziggurat, polar Box–Muller) consume a variable amount and would not.
-//! In the central region (85% of draws) it is a single rational function.
+//! In the central region (85% of draws) it is a single rational function. The tail's
+//! logarithm is [`pegasus_lanes::math::ln`], not libm's, so every machine draws the
+//! same normals.
+
+use pegasus_lanes::{Lane, Mask, math};
 
 /// Φ⁻¹(p) for `p` in the open interval (0, 1). Returns ±∞ at the end points.
 pub fn standard_normal_quantile(p: f64) -> f64 {
+    quantile(p)
+}
+
+/// [`standard_normal_quantile`] lane by lane: the same bits in every lane as the scalar
+/// function. The tail (15% of draws) is computed only when some lane needs it.
+#[inline(always)]
+pub fn quantile<L: Lane>(p: L) -> L {
     const SPLIT_CENTRAL: f64 = 0.425;
     const SPLIT_TAIL: f64 = 5.0;
-    let q = p - 0.5;
-    if q.abs() <= SPLIT_CENTRAL {
-        let r = 0.180625 - q * q;
-        return q * horner(&A, r) / horner(&B, r);
+    let q = p - L::splat(0.5);
+    let central = q.abs().le(L::splat(SPLIT_CENTRAL));
+    let r = L::splat(0.180625) - q * q;
+    let value = q * horner(&A, r) / horner(&B, r);
+    if central.all() {
+        return value;
     }
-    let tail = if q < 0.0 { p } else { 1.0 - p };
-    if tail <= 0.0 {
-        return if q < 0.0 {
-            f64::NEG_INFINITY
-        } else {
-            f64::INFINITY
-        };
-    }
-    let r = (-tail.ln()).sqrt();
-    let magnitude = if r <= SPLIT_TAIL {
-        let r = r - 1.6;
-        horner(&C, r) / horner(&D, r)
-    } else {
-        let r = r - SPLIT_TAIL;
-        horner(&E, r) / horner(&F, r)
-    };
-    if q < 0.0 { -magnitude } else { magnitude }
+    let negative = q.lt(L::splat(0.0));
+    let tail = L::select(negative, p, L::splat(1.0) - p);
+    let r = (-math::ln(tail)).sqrt();
+    let near = r.le(L::splat(SPLIT_TAIL));
+    let r_near = r - L::splat(1.6);
+    let r_far = r - L::splat(SPLIT_TAIL);
+    let magnitude = L::select(
+        near,
+        horner(&C, r_near) / horner(&D, r_near),
+        horner(&E, r_far) / horner(&F, r_far),
+    );
+    let magnitude = L::select(tail.le(L::splat(0.0)), L::splat(f64::INFINITY), magnitude);
+    let tail_value = L::select(negative, -magnitude, magnitude);
+    L::select(central, value, tail_value)
 }
 
 /// Evaluates `c[0] + c[1] x + … + c[7] x⁷` by Horner's rule, highest power first.
 #[inline(always)]
-fn horner(c: &[f64; 8], x: f64) -> f64 {
-    let mut value = c[7];
+fn horner<L: Lane>(c: &[f64; 8], x: L) -> L {
+    let mut value = L::splat(c[7]);
     for &coefficient in c[..7].iter().rev() {
-        value = value * x + coefficient;
+        value = value * x + L::splat(coefficient);
     }
     value
 }

@@ -28,6 +28,8 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use pegasus_lanes::{Lane, Mask, math};
+
 use crate::scenario::Draws;
 use crate::simulator::ActionSpace;
 
@@ -282,7 +284,7 @@ impl PolicyClass {
     /// The outputs `z` (`W·x + b`, or the mlp's) into `z[..output_dim]`; an mlp uses
     /// the rest of `z` ([`PolicyClass::scratch_len`] in all) for its hidden layers.
     #[inline(always)]
-    pub fn outputs(&self, theta: &[f64], observation: &[f64], z: &mut [f64]) {
+    pub fn outputs<L: Lane>(&self, theta: &[f64], observation: &[L], z: &mut [L]) {
         if !self.hidden.is_empty() {
             self.mlp_outputs(theta, observation, z);
             return;
@@ -292,55 +294,58 @@ impl PolicyClass {
         let (weights, rest) = theta.split_at(n * k);
         for (j, z_j) in z[..k].iter_mut().enumerate() {
             let row = &weights[j * n..(j + 1) * n];
-            let mut sum = 0.0;
-            for (w, x) in row.iter().zip(observation) {
-                sum += w * x;
+            let mut sum = L::splat(0.0);
+            for (&w, &x) in row.iter().zip(observation) {
+                sum = sum + L::splat(w) * x;
             }
             if self.bias {
-                sum += rest[j];
+                sum = sum + L::splat(rest[j]);
             }
             *z_j = sum;
         }
     }
 
     /// The action for `observation` under θ, using this step's policy draws `noise`.
-    /// `z` is scratch of [`PolicyClass::output_dim`] numbers; `action` receives the
-    /// action ([`ActionSpace::dim`] numbers).
+    /// `z` is scratch of [`PolicyClass::scratch_len`] numbers; `action` receives the
+    /// action ([`ActionSpace::dim`] numbers). Written once over lanes: `f64` acts for
+    /// one scenario, wider lanes for several, with the same bits in each.
     #[inline(always)]
-    pub fn act(
+    pub fn act<L: Lane>(
         &self,
         theta: &[f64],
-        observation: &[f64],
-        noise: &[f64],
-        z: &mut [f64],
-        action: &mut [f64],
+        observation: &[L],
+        noise: &[L],
+        z: &mut [L],
+        action: &mut [L],
     ) {
         self.outputs(theta, observation, z);
         // An mlp keeps its hidden layers after the outputs: the action sees `z` only.
         let z = &z[..self.output_dim];
+        let (zero, one) = (L::splat(0.0), L::splat(1.0));
         match (self.kind, &self.actions) {
             (PolicyKind::Linear | PolicyKind::Mlp, ActionSpace::Discrete(2)) => {
-                action[0] = if z[0] > 0.0 { 1.0 } else { 0.0 };
+                action[0] = L::select(z[0].gt(zero), one, zero);
             }
             (PolicyKind::Linear | PolicyKind::Mlp, ActionSpace::Discrete(_)) => {
-                action[0] = argmax(z) as f64;
+                action[0] = argmax(z).0;
             }
             (PolicyKind::Logistic, _) => {
-                action[0] = if noise[0] < logistic(z[0]) { 1.0 } else { 0.0 };
+                action[0] = L::select(noise[0].lt(logistic(z[0])), one, zero);
             }
             (PolicyKind::Softmax, _) => {
-                action[0] = sample_softmax(z, noise[0]) as f64;
+                action[0] = sample_softmax(z, noise[0]);
             }
             (PolicyKind::Gaussian, ActionSpace::Continuous { low, high }) => {
                 let log_std = self.log_std(theta);
                 for j in 0..action.len() {
-                    let raw = z[j] + log_std[j].exp() * noise[j];
-                    action[j] = raw.clamp(low[j], high[j]);
+                    let std = math::exp(L::splat(log_std[j]));
+                    let raw = z[j] + std * noise[j];
+                    action[j] = raw.clamp(L::splat(low[j]), L::splat(high[j]));
                 }
             }
             (_, ActionSpace::Continuous { low, high }) => {
                 for j in 0..action.len() {
-                    action[j] = z[j].clamp(low[j], high[j]);
+                    action[j] = z[j].clamp(L::splat(low[j]), L::splat(high[j]));
                 }
             }
             (PolicyKind::Gaussian, ActionSpace::Discrete(_)) => {
@@ -349,7 +354,8 @@ impl PolicyClass {
         }
     }
 
-    fn mlp_outputs(&self, theta: &[f64], observation: &[f64], scratch: &mut [f64]) {
+    #[inline(always)]
+    fn mlp_outputs<L: Lane>(&self, theta: &[f64], observation: &[L], scratch: &mut [L]) {
         let (z, hidden) = scratch.split_at_mut(self.output_dim);
         let width = self.hidden.iter().copied().max().unwrap_or(0);
         let (mut from, mut to) = hidden.split_at_mut(width);
@@ -361,7 +367,7 @@ impl PolicyClass {
             let input = if l == 0 { observation } else { &from[..fan_in] };
             dense(layer, input, &mut to[..h]);
             for v in &mut to[..h] {
-                *v = v.tanh();
+                *v = math::tanh(*v);
             }
             std::mem::swap(&mut from, &mut to);
             fan_in = h;
@@ -426,7 +432,7 @@ impl PolicyClass {
                 let offset = gradient.len() - k;
                 for j in 0..k {
                     let epsilon = step.policy_noise[j];
-                    dz[j] = epsilon / log_std[j].exp();
+                    dz[j] = epsilon / math::exp(log_std[j]);
                     gradient[offset + j] += epsilon * epsilon - 1.0;
                 }
             }
@@ -710,15 +716,15 @@ fn describe(actions: &ActionSpace) -> String {
 
 /// `output = W·input + b` from a layer's parameters (rows of W, then b).
 #[inline(always)]
-fn dense(layer: &[f64], input: &[f64], output: &mut [f64]) {
+fn dense<L: Lane>(layer: &[f64], input: &[L], output: &mut [L]) {
     let n = input.len();
     let (weights, bias) = layer.split_at(output.len() * n);
     for (j, out) in output.iter_mut().enumerate() {
-        let mut sum = 0.0;
-        for (w, x) in weights[j * n..(j + 1) * n].iter().zip(input) {
-            sum += w * x;
+        let mut sum = L::splat(0.0);
+        for (&w, &x) in weights[j * n..(j + 1) * n].iter().zip(input) {
+            sum = sum + L::splat(w) * x;
         }
-        *out = sum + bias[j];
+        *out = sum + L::splat(bias[j]);
     }
 }
 
@@ -732,28 +738,29 @@ fn power_of_two(x: f64) -> f64 {
 
 /// σ(z) = 1 / (1 + e⁻ᶻ).
 #[inline(always)]
-pub fn logistic(z: f64) -> f64 {
-    1.0 / (1.0 + (-z).exp())
+pub fn logistic<L: Lane>(z: L) -> L {
+    L::splat(1.0) / (L::splat(1.0) + math::exp(-z))
 }
 
-/// Index of the largest value, the first one on ties.
+/// The largest value and its index (as a number), the first one on ties.
 #[inline(always)]
-fn argmax(values: &[f64]) -> usize {
-    let mut best = 0;
+fn argmax<L: Lane>(values: &[L]) -> (L, L) {
+    let mut best = values[0];
+    let mut index = L::splat(0.0);
     for (i, &v) in values.iter().enumerate().skip(1) {
-        if v > values[best] {
-            best = i;
-        }
+        let better = v.gt(best);
+        best = L::select(better, v, best);
+        index = L::select(better, L::splat(i as f64), index);
     }
-    best
+    (index, best)
 }
 
 /// Writes `softmax(z)` into `probabilities`, computed stably (shifted by the maximum).
 pub fn softmax(z: &[f64], probabilities: &mut [f64]) {
-    let max = z[argmax(z)];
+    let max = argmax(z).1;
     let mut total = 0.0;
     for (p, &v) in probabilities.iter_mut().zip(z) {
-        *p = (v - max).exp();
+        *p = math::exp(v - max);
         total += *p;
     }
     for p in probabilities.iter_mut() {
@@ -763,18 +770,23 @@ pub fn softmax(z: &[f64], probabilities: &mut [f64]) {
 
 /// The first action whose cumulative weight exceeds `u` times the total weight.
 #[inline(always)]
-fn sample_softmax(z: &[f64], u: f64) -> usize {
-    let max = z[argmax(z)];
-    let total: f64 = z.iter().map(|v| (v - max).exp()).sum();
-    let threshold = u * total;
-    let mut cumulative = 0.0;
-    for (i, v) in z.iter().enumerate() {
-        cumulative += (v - max).exp();
-        if threshold < cumulative {
-            return i;
-        }
+fn sample_softmax<L: Lane>(z: &[L], u: L) -> L {
+    let max = argmax(z).1;
+    let mut total = L::splat(0.0);
+    for &v in z {
+        total = total + math::exp(v - max);
     }
-    z.len() - 1
+    let threshold = u * total;
+    let mut cumulative = L::splat(0.0);
+    let mut chosen = L::splat((z.len() - 1) as f64);
+    let mut found = L::Mask::splat(false);
+    for (i, &v) in z.iter().enumerate() {
+        cumulative = cumulative + math::exp(v - max);
+        let first = threshold.lt(cumulative) & !found;
+        chosen = L::select(first, L::splat(i as f64), chosen);
+        found = found | first;
+    }
+    chosen
 }
 
 #[cfg(test)]
@@ -811,8 +823,13 @@ mod tests {
         let mut z = vec![0.0; mlp.scratch_len()];
         let x = [0.3, 0.2];
         mlp.outputs(&theta, &x, &mut z);
+        // Against libm's tanh: ours is within a few ulps of it.
         let expected = 2.0 * (0.3f64 + 0.5).tanh() - (0.2f64 - 0.5).tanh() + 0.25;
-        assert_eq!(z[0], expected);
+        assert!(
+            (z[0] - expected).abs() <= 4.0 * f64::EPSILON * expected,
+            "{}",
+            z[0]
+        );
         let file = mlp.to_file(&theta, "pendulum");
         assert_eq!(file.hidden, Some(vec![2]));
         assert_eq!(mlp.params_from_file(&file).unwrap(), theta);

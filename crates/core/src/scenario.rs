@@ -28,7 +28,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::normal::standard_normal_quantile;
+use pegasus_lanes::{Isa, Lane, LaneKernel};
+
+use crate::normal::{quantile, standard_normal_quantile};
 
 /// Which family of scenarios a set belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -140,10 +142,37 @@ fn uniform(x: u64) -> f64 {
     (x >> 11) as f64 * TWO_POW_MINUS_53
 }
 
+/// The probability a stream number's normal is the quantile of.
+#[inline(always)]
+fn normal_argument(x: u64) -> f64 {
+    ((x >> 11) as f64 + 0.5) * TWO_POW_MINUS_53
+}
+
 /// A standard normal from one stream number, by inversion.
 #[inline(always)]
 fn normal(x: u64) -> f64 {
-    standard_normal_quantile(((x >> 11) as f64 + 0.5) * TWO_POW_MINUS_53)
+    standard_normal_quantile(normal_argument(x))
+}
+
+/// Replaces each probability of a slice by its normal quantile, a lane of them at a
+/// time: the same bits as [`normal`] one by one.
+struct QuantilesInPlace<'a>(&'a mut [f64]);
+
+impl LaneKernel for QuantilesInPlace<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lane>(self) {
+        let mut chunks = self.0.chunks_exact_mut(L::WIDTH);
+        for chunk in &mut chunks {
+            let z = quantile(L::from_fn(|i| chunk[i]));
+            for (i, v) in chunk.iter_mut().enumerate() {
+                *v = z.get(i);
+            }
+        }
+        for v in chunks.into_remainder() {
+            *v = standard_normal_quantile(*v);
+        }
+    }
 }
 
 impl ScenarioSet {
@@ -292,8 +321,34 @@ impl NoiseTape {
         // the noise budget counts.
         self.values
             .reserve_exact((target - self.steps_filled) * self.per_step.total());
+        let start = self.values.len();
+        let Draws { uniforms, normals } = self.per_step;
         for _ in self.steps_filled..target {
-            push_draws(&mut self.rng, self.per_step, &mut self.values);
+            for _ in 0..uniforms {
+                self.values.push(uniform(self.rng.next_u64()));
+            }
+            for _ in 0..normals {
+                self.values.push(normal_argument(self.rng.next_u64()));
+            }
+        }
+        // The normals' quantiles, in lanes: all of the new numbers, or those at the
+        // normals' positions of each step.
+        let fresh = &mut self.values[start..];
+        if uniforms == 0 {
+            pegasus_lanes::dispatch(Isa::preferred(), QuantilesInPlace(fresh));
+        } else if normals > 0 {
+            let width = uniforms + normals;
+            let mut arguments: Vec<f64> = fresh
+                .chunks_exact(width)
+                .flat_map(|step| step[uniforms..].iter().copied())
+                .collect();
+            pegasus_lanes::dispatch(Isa::preferred(), QuantilesInPlace(&mut arguments));
+            for (step, z) in fresh
+                .chunks_exact_mut(width)
+                .zip(arguments.chunks_exact(normals))
+            {
+                step[uniforms..].copy_from_slice(z);
+            }
         }
         self.steps_filled = target;
     }

@@ -1,5 +1,7 @@
 //! The deterministic simulative model PEGASUS needs: `s' = g(s, a, p)`.
 
+use pegasus_lanes::Lane;
+
 use crate::scenario::Draws;
 
 /// The actions a simulator accepts. Actions are always passed as `&[f64]`; a discrete
@@ -93,6 +95,40 @@ pub trait Simulator: Send + Sync {
     fn validate_state(&self, state: &[f64]) -> Result<(), InputError> {
         validate_state_numbers(self, state)
     }
+}
+
+/// What one step of a lane of scenarios produced: [`Transition`], lane by lane.
+#[derive(Clone, Copy, Debug)]
+pub struct LaneTransition<L: Lane> {
+    /// Each scenario's reward.
+    pub reward: L,
+    /// Which episodes ended in this step.
+    pub terminated: L::Mask,
+}
+
+impl From<LaneTransition<f64>> for Transition {
+    fn from(t: LaneTransition<f64>) -> Transition {
+        Transition {
+            reward: t.reward,
+            terminated: t.terminated,
+        }
+    }
+}
+
+/// A simulator whose observation and step are written once over [`Lane`]s, so the
+/// payoff kernel can step several scenarios in one instruction stream.
+///
+/// The state is structure of arrays: `state[k]` holds component `k` of every lane's
+/// state (likewise observations, actions and draws). Lanes never mix: lane `i` of the
+/// result depends on lane `i` of the inputs only, through the same operations in the
+/// same order for every lane type, so [`Simulator::step`] is `step_lanes::<f64>` and
+/// wider lanes give the same bits. Branches become [`Lane::select`]s, and elementary
+/// functions come from [`pegasus_lanes::math`], never from libm.
+pub trait LaneSimulator: Simulator {
+    /// [`Simulator::observe`] for a lane of states.
+    fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]);
+    /// [`Simulator::step`] for a lane of states.
+    fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L>;
 }
 
 /// Why a state or an action given from outside was refused. The message names the

@@ -9,6 +9,7 @@ use crate::policy::{PolicyClass, StepView};
 use crate::rollout::{Episode, Horizon, Workspace, rollout, rollout_observed};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
 use crate::simulator::Simulator;
+use pegasus_lanes::Isa;
 
 /// A simulator behind a pointer, with its payoff kernel compiled for its own type:
 /// the virtual call happens once per batch, the per-step calls are inlined.
@@ -16,6 +17,11 @@ use crate::simulator::Simulator;
 pub trait Environment: Send + Sync {
     /// The simulator itself.
     fn simulator(&self) -> &dyn Simulator;
+
+    /// Whether [`Environment::payoffs`] steps scenarios in lanes ([`crate::InLanes`]).
+    fn has_lanes(&self) -> bool {
+        false
+    }
 
     /// Fills `out` with the payoffs of every candidate on every scenario of `range`,
     /// candidate-major (`out[c · range.len() + (j − range.start)]`), calling
@@ -133,6 +139,7 @@ pub struct Task {
     env: Arc<dyn Environment>,
     policy: PolicyClass,
     horizon: Horizon,
+    isa: Isa,
 }
 
 impl std::fmt::Debug for Task {
@@ -141,6 +148,7 @@ impl std::fmt::Debug for Task {
             .field("env", &self.env.simulator().id())
             .field("policy", &self.policy)
             .field("horizon", &self.horizon)
+            .field("isa", &self.isa)
             .finish()
     }
 }
@@ -173,7 +181,33 @@ impl Task {
             env,
             policy,
             horizon,
+            isa: Isa::preferred(),
         })
+    }
+
+    /// The same task computed with the lanes of `isa` (an environment without lanes
+    /// steps one scenario at a time whatever it is told). Every choice gives the same
+    /// payoffs, bit for bit; only the speed differs.
+    ///
+    /// # Panics
+    /// If this CPU cannot run `isa` ([`Isa::is_available`]).
+    pub fn with_isa(&self, isa: Isa) -> Task {
+        assert!(isa.is_available(), "this CPU has no {isa}");
+        Task {
+            isa,
+            ..self.clone()
+        }
+    }
+
+    /// The instruction set the payoff kernel steps lanes with: [`Isa::preferred`]
+    /// unless [`Task::with_isa`] chose another.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Whether the environment's payoffs are computed in lanes ([`crate::InLanes`]).
+    pub fn has_lanes(&self) -> bool {
+        self.env.has_lanes()
     }
 
     /// The same environment and horizon with another policy class.
@@ -254,7 +288,7 @@ impl Task {
     }
 
     /// The noise of scenario `index` for this task's simulator and policy.
-    fn noise<S: Simulator + ?Sized>(
+    pub(crate) fn noise<S: Simulator + ?Sized>(
         &self,
         sim: &S,
         scenarios: &ScenarioSet,
@@ -355,7 +389,7 @@ impl NoiseCache {
 
     /// The slot of scenario `index` of `set` if it is held or `bytes` more fit the
     /// budget; a new set replaces the old one.
-    fn hold(
+    pub(crate) fn hold(
         &mut self,
         set: &ScenarioSet,
         index: usize,

@@ -25,7 +25,8 @@
 
 use std::f64::consts::PI;
 
-use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
+use pegasus_core::{ActionSpace, Draws, LaneSimulator, LaneTransition, Simulator, Transition};
+use pegasus_lanes::{Lane, Mask, math};
 use serde::Deserialize;
 
 /// Settable parameters (`--env-config`).
@@ -73,7 +74,8 @@ impl Acrobot {
 
 /// The "book" equations of motion: `(θ̇₁, θ̇₂, θ̈₁, θ̈₂)` under the joint torque `a`,
 /// written in gymnasium's order of operations.
-fn derivatives(s: [f64; 4], a: f64) -> [f64; 4] {
+#[inline(always)]
+fn derivatives<L: Lane>(s: [L; 4], a: L) -> [L; 4] {
     let (m1, m2, l1, lc1, lc2) = (
         LINK_MASS_1,
         LINK_MASS_2,
@@ -83,43 +85,55 @@ fn derivatives(s: [f64; 4], a: f64) -> [f64; 4] {
     );
     let (i1, i2, g) = (LINK_MOI, LINK_MOI, GRAVITY);
     let [theta1, theta2, dtheta1, dtheta2] = s;
-    let d1 =
-        m1 * (lc1 * lc1) + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * theta2.cos()) + i1 + i2;
-    let d2 = m2 * (lc2 * lc2 + l1 * lc2 * theta2.cos()) + i2;
-    let phi2 = m2 * lc2 * g * (theta1 + theta2 - PI / 2.0).cos();
-    let phi1 = -m2 * l1 * lc2 * (dtheta2 * dtheta2) * theta2.sin()
-        - 2.0 * m2 * l1 * lc2 * dtheta2 * dtheta1 * theta2.sin()
-        + (m1 * lc1 + m2 * l1) * g * (theta1 - PI / 2.0).cos()
+    let (sin2, cos2) = math::sin_cos(theta2);
+    let d1 = (cos2 * (2.0 * l1 * lc2) + (l1 * l1 + lc2 * lc2)) * m2 + m1 * (lc1 * lc1) + i1 + i2;
+    let d2 = (cos2 * (l1 * lc2) + lc2 * lc2) * m2 + i2;
+    let phi2 = math::cos(theta1 + theta2 - PI / 2.0) * (m2 * lc2 * g);
+    let phi1 = (dtheta2 * dtheta2) * (-m2 * l1 * lc2) * sin2
+        - dtheta2 * (2.0 * m2 * l1 * lc2) * dtheta1 * sin2
+        + math::cos(theta1 - PI / 2.0) * ((m1 * lc1 + m2 * l1) * g)
         + phi2;
-    let ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * (dtheta1 * dtheta1) * theta2.sin() - phi2)
-        / (m2 * (lc2 * lc2) + i2 - (d2 * d2) / d1);
+    let ddtheta2 = (a + d2 / d1 * phi1 - (dtheta1 * dtheta1) * (m2 * l1 * lc2) * sin2 - phi2)
+        / (L::splat(m2 * (lc2 * lc2) + i2) - (d2 * d2) / d1);
     let ddtheta1 = -(d2 * ddtheta2 + phi1) / d1;
     [dtheta1, dtheta2, ddtheta1, ddtheta2]
 }
 
 /// `y + h·k`, componentwise.
-fn offset(y: [f64; 4], h: f64, k: [f64; 4]) -> [f64; 4] {
-    std::array::from_fn(|i| y[i] + h * k[i])
+#[inline(always)]
+fn offset<L: Lane>(y: [L; 4], h: f64, k: [L; 4]) -> [L; 4] {
+    std::array::from_fn(|i| y[i] + k[i] * h)
 }
 
 /// One classical Runge–Kutta step of length `DT`, as gymnasium's `rk4`.
-fn rk4(y0: [f64; 4], a: f64) -> [f64; 4] {
+#[inline(always)]
+fn rk4<L: Lane>(y0: [L; 4], a: L) -> [L; 4] {
     let dt2 = DT / 2.0;
     let k1 = derivatives(y0, a);
     let k2 = derivatives(offset(y0, dt2, k1), a);
     let k3 = derivatives(offset(y0, dt2, k2), a);
     let k4 = derivatives(offset(y0, DT, k3), a);
-    std::array::from_fn(|i| y0[i] + DT / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    std::array::from_fn(|i| y0[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (DT / 6.0))
 }
 
-/// `x` wrapped into `[m, M]` by whole turns, as gymnasium's `wrap`.
-fn wrap(mut x: f64, m: f64, big_m: f64) -> f64 {
+/// `x` wrapped into `[m, M]` by whole turns, as gymnasium's `wrap`: each lane loops
+/// as often as it needs, the others keep their value.
+#[inline(always)]
+fn wrap<L: Lane>(mut x: L, m: f64, big_m: f64) -> L {
     let diff = big_m - m;
-    while x > big_m {
-        x -= diff;
+    loop {
+        let above = x.gt(L::splat(big_m));
+        if !above.any() {
+            break;
+        }
+        x = L::select(above, x - diff, x);
     }
-    while x < m {
-        x += diff;
+    loop {
+        let below = x.lt(L::splat(m));
+        if !below.any() {
+            break;
+        }
+        x = L::select(below, x + diff, x);
     }
     x
 }
@@ -165,26 +179,47 @@ impl Simulator for Acrobot {
     }
 
     fn observe(&self, state: &[f64], observation: &mut [f64]) {
-        let (s1, c1) = state[0].sin_cos();
-        let (s2, c2) = state[1].sin_cos();
-        observation.copy_from_slice(&[c1, s1, c2, s2, state[2], state[3]]);
+        self.observe_lanes(state, observation);
     }
 
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
-        let torque = AVAIL_TORQUE[action[0] as usize]
-            + self.config.torque_noise_max * (2.0 * noise[0] - 1.0);
-        let s = <[f64; 4]>::try_from(&*state).expect("state of 4");
-        let [theta1, theta2, dtheta1, dtheta2] = rk4(s, torque);
+        self.step_lanes(state, action, noise).into()
+    }
+}
+
+impl LaneSimulator for Acrobot {
+    #[inline(always)]
+    fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {
+        let (s1, c1) = math::sin_cos(state[0]);
+        let (s2, c2) = math::sin_cos(state[1]);
+        observation.copy_from_slice(&[c1, s1, c2, s2, state[2], state[3]]);
+    }
+
+    #[inline(always)]
+    fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
+        let chosen = |k: usize| action[0].eq(L::splat(k as f64));
+        let available = L::select(
+            chosen(0),
+            L::splat(AVAIL_TORQUE[0]),
+            L::select(
+                chosen(1),
+                L::splat(AVAIL_TORQUE[1]),
+                L::splat(AVAIL_TORQUE[2]),
+            ),
+        );
+        let torque = available + (noise[0] * 2.0 - 1.0) * self.config.torque_noise_max;
+        let [theta1, theta2, dtheta1, dtheta2] =
+            rk4([state[0], state[1], state[2], state[3]], torque);
         let next = [
             wrap(theta1, -PI, PI),
             wrap(theta2, -PI, PI),
-            dtheta1.clamp(-MAX_VEL_1, MAX_VEL_1),
-            dtheta2.clamp(-MAX_VEL_2, MAX_VEL_2),
+            dtheta1.clamp(L::splat(-MAX_VEL_1), L::splat(MAX_VEL_1)),
+            dtheta2.clamp(L::splat(-MAX_VEL_2), L::splat(MAX_VEL_2)),
         ];
         state.copy_from_slice(&next);
-        let terminated = -next[0].cos() - (next[1] + next[0]).cos() > 1.0;
-        Transition {
-            reward: if terminated { 0.0 } else { -1.0 },
+        let terminated = (-math::cos(next[0]) - math::cos(next[1] + next[0])).gt(L::splat(1.0));
+        LaneTransition {
+            reward: L::select(terminated, L::splat(0.0), L::splat(-1.0)),
             terminated,
         }
     }

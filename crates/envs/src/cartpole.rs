@@ -23,7 +23,8 @@
 //! - step: 1 normal `ε`, a wind gust adding `wind_std · ε` newtons (default 1 N) to
 //!   the push. With `wind_std = 0` the task is gymnasium's deterministic one.
 
-use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
+use pegasus_core::{ActionSpace, Draws, LaneSimulator, LaneTransition, Simulator, Transition};
+use pegasus_lanes::{Lane, math};
 use serde::Deserialize;
 
 /// A linear policy (weights on `x, ẋ, θ, θ̇`, then the bias) that balances nearly
@@ -119,37 +120,51 @@ impl Simulator for CartPole {
     }
 
     fn observe(&self, state: &[f64], observation: &mut [f64]) {
+        self.observe_lanes(state, observation);
+    }
+
+    fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
+        self.step_lanes(state, action, noise).into()
+    }
+}
+
+impl LaneSimulator for CartPole {
+    #[inline(always)]
+    fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {
         observation.copy_from_slice(state);
     }
 
     #[inline(always)]
-    fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
-        let [x, x_dot, theta, theta_dot] = <[f64; 4]>::try_from(&*state).expect("state of 4");
-        let push = if action[0] == 1.0 {
-            FORCE_MAG
-        } else {
-            -FORCE_MAG
-        };
-        let force = push + self.config.wind_std * noise[0];
-        let (sin_theta, cos_theta) = theta.sin_cos();
+    fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
+        let (x, x_dot, theta, theta_dot) = (state[0], state[1], state[2], state[3]);
+        let push = L::select(
+            action[0].eq(L::splat(1.0)),
+            L::splat(FORCE_MAG),
+            L::splat(-FORCE_MAG),
+        );
+        let force = push + noise[0] * self.config.wind_std;
+        let (sin_theta, cos_theta) = math::sin_cos(theta);
 
-        let temp = (force + POLE_MASS_LENGTH * (theta_dot * theta_dot) * sin_theta) / TOTAL_MASS;
-        let theta_acc = (GRAVITY * sin_theta - cos_theta * temp)
-            / (HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * (cos_theta * cos_theta) / TOTAL_MASS));
-        let x_acc = temp - POLE_MASS_LENGTH * theta_acc * cos_theta / TOTAL_MASS;
+        let temp = (force + (theta_dot * theta_dot) * POLE_MASS_LENGTH * sin_theta) / TOTAL_MASS;
+        let theta_acc = (sin_theta * GRAVITY - cos_theta * temp)
+            / ((L::splat(4.0 / 3.0) - (cos_theta * cos_theta) * MASS_POLE / TOTAL_MASS)
+                * HALF_LENGTH);
+        let x_acc = temp - theta_acc * POLE_MASS_LENGTH * cos_theta / TOTAL_MASS;
 
         // Euler: positions advance with the old velocities.
-        let x = x + TAU * x_dot;
-        let x_dot = x_dot + TAU * x_acc;
-        let theta = theta + TAU * theta_dot;
-        let theta_dot = theta_dot + TAU * theta_acc;
-        state.copy_from_slice(&[x, x_dot, theta, theta_dot]);
+        let x = x + x_dot * TAU;
+        let x_dot = x_dot + x_acc * TAU;
+        let theta = theta + theta_dot * TAU;
+        let theta_dot = theta_dot + theta_acc * TAU;
+        state[0] = x;
+        state[1] = x_dot;
+        state[2] = theta;
+        state[3] = theta_dot;
 
-        let terminated = !(-X_THRESHOLD..=X_THRESHOLD).contains(&x)
-            || !(-THETA_THRESHOLD..=THETA_THRESHOLD).contains(&theta);
-        Transition {
-            reward: 1.0,
-            terminated,
+        let inside = |v: L, limit: f64| v.ge(L::splat(-limit)) & v.le(L::splat(limit));
+        LaneTransition {
+            reward: L::splat(1.0),
+            terminated: !(inside(x, X_THRESHOLD) & inside(theta, THETA_THRESHOLD)),
         }
     }
 }

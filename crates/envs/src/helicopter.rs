@@ -77,9 +77,25 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Quaternion, Vector3};
-use pegasus_core::{ActionSpace, Draws, InputError, Simulator, Transition, validate_state_numbers};
+use pegasus_core::{
+    ActionSpace, Draws, InputError, LaneSimulator, LaneTransition, Simulator, Transition,
+    validate_state_numbers,
+};
+use pegasus_lanes::{Lane, Mask, math};
 use serde::Deserialize;
+
+/// A linear policy (rows of weights on the 12 observations for each of the 4 actions,
+/// then the 4 offsets) that hovers all 6000 steps: the trained policy the tests keep in
+/// `tests/fixtures/policies/helicopter-hover.json`. Benchmarks use it so that episodes
+/// run their full length.
+#[rustfmt::skip]
+pub const HOVERING_POLICY: [f64; 52] = [
+    0.1562037795643587, -0.5367947116750337, -0.07482986614484832, 0.06476426377959164, -0.13771162786426824, -0.388773991764449, -0.014773224182463077, 0.01574767257427562, 0.20579449104800976, -1.3841451382689294, -0.3398854945027178, 1.8050478790326803,
+    -0.5886719715824031, -0.09936887063059105, 0.7259579950721105, -0.38651261298220774, 0.041150524939774766, 0.4379932142477195, -0.6132950286070243, 0.9800881367794715, 0.23224453650103735, -0.053555132353130176, 0.20536399439167835, 0.048090994472930956,
+    -0.21084997492674137, -0.2885736772688488, 0.10402037668276833, 0.09442100534539645, -0.15570719252533458, -0.7870220080172904, -0.4499441990829715, 0.042235073277766044, -0.2863520548494035, 0.10637008648064557, 0.2023348768138719, -0.04150853668832762,
+    0.42322794100956423, 0.14598381986691034, 0.1509712747140382, -0.008760603872561041, -0.013630424819878972, 0.9996735922209816, -0.06664315205839144, -0.24322448790463763, -0.19217280832628136, -0.3338688053162534, -0.34850641222395845, 0.24649764254662987,
+    0.04761427154409986, 0.001488374592282155, 0.001572561911252442, 0.23401631456545471,
+];
 
 /// Settable parameters (`--env-config`).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -104,6 +120,8 @@ impl Default for HelicopterConfig {
 #[derive(Clone, Debug)]
 pub struct Helicopter {
     config: HelicopterConfig,
+    /// [`min_qw`], computed once.
+    min_qw: f64,
 }
 
 /// Agent steps in an episode; the last one ends it.
@@ -128,8 +146,8 @@ const NOISE_MEMORY: f64 = 0.8;
 
 /// The smallest `|qw|` that has not crashed: tilted (or yawed) by less than 30°.
 fn min_qw() -> f64 {
-    // As HelicopterState.java:62 rounds it.
-    (15.0 * PI / 180.0).cos()
+    // As HelicopterState.java:62 rounds it (Java's cos is fdlibm's, as ours).
+    math::cos(15.0 * PI / 180.0)
 }
 
 impl Helicopter {
@@ -137,83 +155,186 @@ impl Helicopter {
     pub fn new(config: HelicopterConfig) -> Result<Helicopter, crate::ConfigError> {
         crate::check_non_negative("wind_max", config.wind_max)?;
         crate::check_non_negative("noise_scale", config.noise_scale)?;
-        Ok(Helicopter { config })
+        Ok(Helicopter {
+            config,
+            min_qw: min_qw(),
+        })
+    }
+}
+
+/// A 3-vector of lanes.
+#[derive(Clone, Copy, Debug)]
+struct Vector<L> {
+    x: L,
+    y: L,
+    z: L,
+}
+
+impl<L: Lane> Vector<L> {
+    #[inline(always)]
+    fn read(s: &[L]) -> Vector<L> {
+        Vector {
+            x: s[0],
+            y: s[1],
+            z: s[2],
+        }
+    }
+
+    #[inline(always)]
+    fn write(&self, s: &mut [L]) {
+        s[0] = self.x;
+        s[1] = self.y;
+        s[2] = self.z;
+    }
+
+    #[inline(always)]
+    fn scaled(&self, k: f64) -> Vector<L> {
+        Vector {
+            x: self.x * k,
+            y: self.y * k,
+            z: self.z * k,
+        }
+    }
+
+    #[inline(always)]
+    fn plus(&self, other: &Vector<L>) -> Vector<L> {
+        Vector {
+            x: self.x + other.x,
+            y: self.y + other.y,
+            z: self.z + other.z,
+        }
+    }
+
+    /// `x² + y² + z²`, summed in that order (the fixture's bits depend on it).
+    #[inline(always)]
+    fn squared(&self) -> L {
+        self.x * self.x + self.y * self.y + self.z * self.z
+    }
+
+    /// The lanes with a component beyond `limit` (or not a number).
+    #[inline(always)]
+    fn beyond(&self, limit: f64) -> L::Mask {
+        let out = |v: L| !v.eq(v) | v.abs().gt(L::splat(limit));
+        out(self.x) | out(self.y) | out(self.z)
+    }
+}
+
+/// A quaternion of lanes, `w + i·x + j·y + k·z`.
+#[derive(Clone, Copy, Debug)]
+struct Quaternion<L> {
+    w: L,
+    v: Vector<L>,
+}
+
+impl<L: Lane> Quaternion<L> {
+    /// The Hamilton product `self ⊗ q`, with nalgebra's order of operations (the
+    /// committed transcription was recorded through nalgebra).
+    #[inline(always)]
+    fn times(&self, q: &Quaternion<L>) -> Quaternion<L> {
+        let (a, b) = (self, q);
+        Quaternion {
+            w: a.w * b.w - a.v.x * b.v.x - a.v.y * b.v.y - a.v.z * b.v.z,
+            v: Vector {
+                x: a.w * b.v.x + a.v.x * b.w + a.v.y * b.v.z - a.v.z * b.v.y,
+                y: a.w * b.v.y - a.v.x * b.v.z + a.v.y * b.w + a.v.z * b.v.x,
+                z: a.w * b.v.z + a.v.x * b.v.y - a.v.y * b.v.x + a.v.z * b.w,
+            },
+        }
+    }
+
+    #[inline(always)]
+    fn conjugate(&self) -> Quaternion<L> {
+        Quaternion {
+            w: self.w,
+            v: Vector {
+                x: -self.v.x,
+                y: -self.v.y,
+                z: -self.v.z,
+            },
+        }
+    }
+
+    /// `v` turned by `self`: the vector part of `(q ⊗ (v, 0)) ⊗ q̄`, multiplied in the
+    /// reference's order rather than through a rotation matrix, for its bits.
+    #[inline(always)]
+    fn rotate(&self, v: &Vector<L>) -> Vector<L> {
+        let pure = Quaternion {
+            w: L::splat(0.0),
+            v: *v,
+        };
+        self.times(&pure).times(&self.conjugate()).v
+    }
+
+    /// `v` (world frame) expressed in the frame that `self` turns to: turned by `q̄`.
+    #[inline(always)]
+    fn in_frame(&self, v: &Vector<L>) -> Vector<L> {
+        self.conjugate().rotate(v)
+    }
+}
+
+/// The quaternion that turns by the rotation vector `phi` (axis times angle).
+#[inline(always)]
+fn turn<L: Lane>(phi: &Vector<L>) -> Quaternion<L> {
+    let angle = phi.squared().sqrt();
+    // Below SMALL_TURN, sin x ≈ x; this also keeps 0/0 out.
+    let half = Vector {
+        x: phi.x / 2.0,
+        y: phi.y / 2.0,
+        z: phi.z / 2.0,
+    };
+    let small_w = (L::splat(1.0) - half.squared()).sqrt();
+    let (s, c) = math::sin_cos(angle / 2.0);
+    let small = angle.lt(L::splat(SMALL_TURN));
+    let pick = |near: L, far: L| L::select(small, near, far);
+    Quaternion {
+        w: pick(small_w, c),
+        v: Vector {
+            x: pick(half.x, s * phi.x / angle),
+            y: pick(half.y, s * phi.y / angle),
+            z: pick(half.z, s * phi.z / angle),
+        },
     }
 }
 
 /// The state, unpacked.
-struct Flight {
-    position: Vector3<f64>,
-    velocity: Vector3<f64>,
-    rates: Vector3<f64>,
-    orientation: Quaternion<f64>,
-    disturbance: [f64; 6],
-    wind: Vector3<f64>,
-    steps: f64,
+struct Flight<L> {
+    position: Vector<L>,
+    velocity: Vector<L>,
+    rates: Vector<L>,
+    orientation: Quaternion<L>,
+    disturbance: [L; 6],
+    wind: Vector<L>,
+    steps: L,
 }
 
-fn vector(s: &[f64]) -> Vector3<f64> {
-    Vector3::new(s[0], s[1], s[2])
-}
-
-/// `x² + y² + z²`, summed in that order (the fixture's bits depend on it).
-fn squared(v: &Vector3<f64>) -> f64 {
-    v.x * v.x + v.y * v.y + v.z * v.z
-}
-
-/// `v` turned by `q`: the vector part of `(q ⊗ (v, 0)) ⊗ q̄`, multiplied in the
-/// reference's order rather than through a rotation matrix, for its bits.
-fn rotate(q: &Quaternion<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-    (q * Quaternion::from_imag(*v) * q.conjugate()).imag()
-}
-
-/// `v` (world frame) expressed in the frame that `q` turns to: turned by `q̄`.
-fn in_frame(q: &Quaternion<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-    rotate(&q.conjugate(), v)
-}
-
-/// The quaternion that turns by the rotation vector `phi` (axis times angle).
-fn turn(phi: &Vector3<f64>) -> Quaternion<f64> {
-    let angle = squared(phi).sqrt();
-    if angle < SMALL_TURN {
-        // sin x ≈ x; this also keeps 0/0 out.
-        let half = phi / 2.0;
-        Quaternion::new((1.0 - squared(&half)).sqrt(), half.x, half.y, half.z)
-    } else {
-        let s = (angle / 2.0).sin();
-        Quaternion::new(
-            (angle / 2.0).cos(),
-            s * phi.x / angle,
-            s * phi.y / angle,
-            s * phi.z / angle,
-        )
-    }
-}
-
-/// Whether `v` has a component beyond `limit` (or not a number).
-fn beyond(v: &Vector3<f64>, limit: f64) -> bool {
-    v.iter().any(|x| x.is_nan() || x.abs() > limit)
-}
-
-impl Flight {
-    fn read(state: &[f64]) -> Flight {
+impl<L: Lane> Flight<L> {
+    #[inline(always)]
+    fn read(state: &[L]) -> Flight<L> {
         Flight {
-            position: vector(&state[0..3]),
-            velocity: vector(&state[3..6]),
-            rates: vector(&state[6..9]),
-            orientation: Quaternion::new(state[12], state[9], state[10], state[11]),
+            position: Vector::read(&state[0..3]),
+            velocity: Vector::read(&state[3..6]),
+            rates: Vector::read(&state[6..9]),
+            orientation: Quaternion {
+                w: state[12],
+                v: Vector::read(&state[9..12]),
+            },
             disturbance: std::array::from_fn(|i| state[13 + i]),
-            wind: Vector3::new(state[19], state[20], 0.0),
+            wind: Vector {
+                x: state[19],
+                y: state[20],
+                z: L::splat(0.0),
+            },
             steps: state[21],
         }
     }
 
-    fn write(&self, state: &mut [f64]) {
-        state[0..3].copy_from_slice(self.position.as_slice());
-        state[3..6].copy_from_slice(self.velocity.as_slice());
-        state[6..9].copy_from_slice(self.rates.as_slice());
-        let q = &self.orientation;
-        state[9..13].copy_from_slice(&[q.i, q.j, q.k, q.w]);
+    #[inline(always)]
+    fn write(&self, state: &mut [L]) {
+        self.position.write(&mut state[0..3]);
+        self.velocity.write(&mut state[3..6]);
+        self.rates.write(&mut state[6..9]);
+        self.orientation.v.write(&mut state[9..12]);
+        state[12] = self.orientation.w;
         state[13..19].copy_from_slice(&self.disturbance);
         state[19] = self.wind.x;
         state[20] = self.wind.y;
@@ -222,10 +343,11 @@ impl Flight {
 
     /// The observation before clipping: body velocity, body position error, rates,
     /// the quaternion's vector part.
-    fn sensed(&self) -> [f64; 12] {
-        let velocity = in_frame(&self.orientation, &self.velocity);
-        let error = in_frame(&self.orientation, &self.position);
-        let q = &self.orientation;
+    #[inline(always)]
+    fn sensed(&self) -> [L; 12] {
+        let velocity = self.orientation.in_frame(&self.velocity);
+        let error = self.orientation.in_frame(&self.position);
+        let q = &self.orientation.v;
         [
             velocity.x,
             velocity.y,
@@ -236,49 +358,52 @@ impl Flight {
             self.rates.x,
             self.rates.y,
             self.rates.z,
-            q.i,
-            q.j,
-            q.k,
+            q.x,
+            q.y,
+            q.z,
         ]
     }
 
     /// The reference's crash test, on the world-frame state (with `z` for its second
     /// `y`), taken after every substep.
-    fn crashed(&self) -> bool {
-        beyond(&self.position, MAX_POSITION)
-            || beyond(&self.velocity, MAX_VELOCITY)
-            || beyond(&self.rates, MAX_ANGULAR_RATE)
-            || self.orientation.w.is_nan()
-            || self.orientation.w.abs() < min_qw()
+    #[inline(always)]
+    fn crashed(&self, min_qw: f64) -> L::Mask {
+        let w = self.orientation.w;
+        self.position.beyond(MAX_POSITION)
+            | self.velocity.beyond(MAX_VELOCITY)
+            | self.rates.beyond(MAX_ANGULAR_RATE)
+            | !w.eq(w)
+            | w.abs().lt(L::splat(min_qw))
     }
 
     /// One Euler substep under the clipped action `a`, each part from the values the
     /// parts before it left, in the reference's order.
-    fn substep(&mut self, a: &[f64; 4]) {
+    #[inline(always)]
+    fn substep(&mut self, a: &[L; 4]) {
         let n = &self.disturbance;
-        self.position += self.velocity * DT;
+        self.position = self.position.plus(&self.velocity.scaled(DT));
 
-        let body_velocity = in_frame(&self.orientation, &self.velocity);
-        let body_wind = in_frame(&self.orientation, &self.wind);
-        let body_acceleration = Vector3::new(
-            -0.18 * (body_velocity.x + body_wind.x) + n[0],
-            -0.43 * (body_velocity.y + body_wind.y) - 0.54 + n[1],
-            -0.49 * body_velocity.z - 42.15 * a[3] + n[2],
-        );
-        let acceleration = rotate(&self.orientation, &body_acceleration);
-        self.velocity.x += DT * acceleration.x;
-        self.velocity.y += DT * acceleration.y;
-        self.velocity.z += DT * (acceleration.z + GRAVITY);
+        let body_velocity = self.orientation.in_frame(&self.velocity);
+        let body_wind = self.orientation.in_frame(&self.wind);
+        let body_acceleration = Vector {
+            x: (body_velocity.x + body_wind.x) * -0.18 + n[0],
+            y: (body_velocity.y + body_wind.y) * -0.43 - 0.54 + n[1],
+            z: body_velocity.z * -0.49 - a[3] * 42.15 + n[2],
+        };
+        let acceleration = self.orientation.rotate(&body_acceleration);
+        self.velocity.x = self.velocity.x + acceleration.x * DT;
+        self.velocity.y = self.velocity.y + acceleration.y * DT;
+        self.velocity.z = self.velocity.z + (acceleration.z + GRAVITY) * DT;
 
-        self.orientation *= turn(&(self.rates * DT));
+        self.orientation = self.orientation.times(&turn(&self.rates.scaled(DT)));
 
         let p = &self.rates;
-        let angular_acceleration = Vector3::new(
-            -12.78 * p.x + 33.04 * a[0] + n[3],
-            -10.12 * p.y - 33.32 * a[1] + n[4],
-            -8.16 * p.z + 70.54 * a[2] + n[5],
-        );
-        self.rates += angular_acceleration * DT;
+        let angular_acceleration = Vector {
+            x: p.x * -12.78 + a[0] * 33.04 + n[3],
+            y: p.y * -10.12 - a[1] * 33.32 + n[4],
+            z: p.z * -8.16 + a[2] * 70.54 + n[5],
+        };
+        self.rates = self.rates.plus(&angular_acceleration.scaled(DT));
     }
 }
 
@@ -323,14 +448,7 @@ impl Simulator for Helicopter {
     }
 
     fn observe(&self, state: &[f64], observation: &mut [f64]) {
-        let limits = [MAX_VELOCITY, MAX_POSITION, MAX_ANGULAR_RATE, MAX_QUATERNION];
-        for (i, (o, x)) in observation
-            .iter_mut()
-            .zip(Flight::read(state).sensed())
-            .enumerate()
-        {
-            *o = x.clamp(-limits[i / 3], limits[i / 3]);
-        }
+        self.observe_lanes(state, observation);
     }
 
     fn validate_state(&self, state: &[f64]) -> Result<(), InputError> {
@@ -356,34 +474,52 @@ impl Simulator for Helicopter {
     }
 
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
+        self.step_lanes(state, action, noise).into()
+    }
+}
+
+impl LaneSimulator for Helicopter {
+    #[inline(always)]
+    fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {
+        let limits = [MAX_VELOCITY, MAX_POSITION, MAX_ANGULAR_RATE, MAX_QUATERNION];
+        for (i, (o, x)) in observation
+            .iter_mut()
+            .zip(Flight::read(state).sensed())
+            .enumerate()
+        {
+            let limit = limits[i / 3];
+            *o = x.clamp(L::splat(-limit), L::splat(limit));
+        }
+    }
+
+    #[inline(always)]
+    fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
         let mut flight = Flight::read(state);
         let scale = self.config.noise_scale;
         for (i, n) in flight.disturbance.iter_mut().enumerate() {
-            *n = NOISE_MEMORY * *n + 0.2 * 2.0 * NOISE_STD[i] * scale * noise[i];
+            *n = *n * NOISE_MEMORY + noise[i] * (0.2 * 2.0 * NOISE_STD[i] * scale);
         }
-        let a: [f64; 4] = std::array::from_fn(|i| action[i].clamp(-1.0, 1.0));
-        let mut crashed = false;
+        let a: [L; 4] = std::array::from_fn(|i| action[i].clamp(L::splat(-1.0), L::splat(1.0)));
+        let mut crashed = L::Mask::splat(false);
         for _ in 0..SUBSTEPS {
             flight.substep(&a);
-            crashed |= flight.crashed();
+            crashed = crashed | flight.crashed(self.min_qw);
         }
-        flight.steps += 1.0;
-        let steps_left = EPISODE_STEPS as f64 - flight.steps;
-        let ended = crashed || steps_left <= 0.0;
-        let reward = if ended {
-            -CRASH_STEP_PENALTY * steps_left.max(0.0)
-        } else {
-            let q = &flight.orientation;
-            -(squared(&flight.velocity)
-                + squared(&flight.position)
-                + squared(&flight.rates)
-                + q.i * q.i
-                + q.j * q.j
-                + q.k * q.k)
-        };
+        flight.steps = flight.steps + 1.0;
+        let steps_left = L::splat(EPISODE_STEPS as f64) - flight.steps;
+        let zero = L::splat(0.0);
+        let ended = crashed | steps_left.le(zero);
+        let penalty = L::select(steps_left.gt(zero), steps_left, zero) * -CRASH_STEP_PENALTY;
+        let q = &flight.orientation.v;
+        let cost = flight.velocity.squared()
+            + flight.position.squared()
+            + flight.rates.squared()
+            + q.x * q.x
+            + q.y * q.y
+            + q.z * q.z;
         flight.write(state);
-        Transition {
-            reward,
+        LaneTransition {
+            reward: L::select(ended, penalty, -cost),
             terminated: ended,
         }
     }
@@ -505,8 +641,14 @@ mod tests {
     #[test]
     fn a_turn_is_a_unit_quaternion_on_both_sides_of_the_small_angle_branch() {
         for angle in [0.0, 0.5e-4, 2e-4, 0.3] {
-            let q = turn(&Vector3::new(angle * 0.6, 0.0, angle * 0.8));
-            assert!((q.norm() - 1.0).abs() < 1e-15, "{angle}: {q:?}");
+            let angle: f64 = angle;
+            let q = turn(&Vector {
+                x: angle * 0.6,
+                y: 0.0,
+                z: angle * 0.8,
+            });
+            let norm = (q.w * q.w + q.v.squared()).sqrt();
+            assert!((norm - 1.0).abs() < 1e-15, "{angle}: {q:?}");
             assert!((q.w - (angle / 2.0).cos()).abs() < 1e-12, "{angle}: {q:?}");
         }
     }

@@ -25,14 +25,16 @@ mod pendulum;
 
 use std::sync::Arc;
 
-use pegasus_core::Environment;
+use pegasus_core::{Environment, InLanes};
 use serde::de::DeserializeOwned;
 
 pub use acrobot::{Acrobot, AcrobotConfig};
 pub use bicycle::{Bicycle, BicycleConfig};
 pub use cartpole::{BALANCING_POLICY, CartPole, CartPoleConfig};
 pub use gym::Gym;
-pub use helicopter::{CRASH_STEP_PENALTY, EPISODE_STEPS, Helicopter, HelicopterConfig};
+pub use helicopter::{
+    CRASH_STEP_PENALTY, EPISODE_STEPS, HOVERING_POLICY, Helicopter, HelicopterConfig,
+};
 pub use lqg::{GainError, Lqg, LqgConfig, LqgError, LqgOptimum, RiccatiFailure};
 pub use mountain_car::{MountainCar, MountainCarConfig};
 pub use pendulum::{Pendulum, PendulumConfig};
@@ -207,12 +209,14 @@ pub fn build(
     let env = info.id;
     let bad = |error: ConfigError| EnvError::Config { env, error };
     Ok(match env {
-        "cartpole" => Arc::new(CartPole::new(parse(env, config)?).map_err(bad)?),
-        "pendulum" => Arc::new(Pendulum::new(parse(env, config)?).map_err(bad)?),
-        "mountaincar-continuous" => Arc::new(MountainCar::new(parse(env, config)?).map_err(bad)?),
-        "acrobot" => Arc::new(Acrobot::new(parse(env, config)?).map_err(bad)?),
-        "lqg" => Arc::new(lqg(config)?),
-        "helicopter-hover" => Arc::new(Helicopter::new(parse(env, config)?).map_err(bad)?),
+        "cartpole" => Arc::new(InLanes(CartPole::new(parse(env, config)?).map_err(bad)?)),
+        "pendulum" => Arc::new(InLanes(Pendulum::new(parse(env, config)?).map_err(bad)?)),
+        "mountaincar-continuous" => {
+            Arc::new(InLanes(MountainCar::new(parse(env, config)?).map_err(bad)?))
+        }
+        "acrobot" => Arc::new(InLanes(Acrobot::new(parse(env, config)?).map_err(bad)?)),
+        "lqg" => Arc::new(InLanes(lqg(config)?)),
+        "helicopter-hover" => Arc::new(InLanes(Helicopter::new(parse(env, config)?).map_err(bad)?)),
         "bicycle" => Arc::new(Bicycle::new(parse(env, config)?).map_err(bad)?),
         _ => unreachable!("every registry entry is built above"),
     })

@@ -44,9 +44,10 @@
 
 use nalgebra::{Complex, DMatrix};
 use pegasus_core::{
-    ActionSpace, Draws, Payoff, PolicyClass, PolicyError, PolicyFile, PolicyKind, Simulator,
-    Transition,
+    ActionSpace, Draws, LaneSimulator, LaneTransition, Payoff, PolicyClass, PolicyError,
+    PolicyFile, PolicyKind, Simulator, Transition,
 };
+use pegasus_lanes::{Lane, Mask};
 use serde::Deserialize;
 
 use crate::ConfigError;
@@ -430,30 +431,30 @@ fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
     m.transpose().as_slice().to_vec()
 }
 
-/// `out = M x` for the row-major `rows × cols` matrix `m`.
+/// `out = M x` for the row-major `rows × cols` matrix `m`, lane by lane.
 #[inline(always)]
-fn mul(out: &mut [f64], m: &[f64], x: &[f64]) {
+fn mul<L: Lane>(out: &mut [L], m: &[f64], x: &[L]) {
     let cols = x.len();
     for (o, row) in out.iter_mut().zip(m.chunks_exact(cols)) {
-        let mut sum = 0.0;
-        for (a, b) in row.iter().zip(x) {
-            sum += a * b;
+        let mut sum = L::splat(0.0);
+        for (&a, &b) in row.iter().zip(x) {
+            sum = sum + b * a;
         }
         *o = sum;
     }
 }
 
-/// `x' M x` for the row-major square `m`.
+/// `x' M x` for the row-major square `m`, lane by lane.
 #[inline(always)]
-fn quadratic(m: &[f64], x: &[f64]) -> f64 {
+fn quadratic<L: Lane>(m: &[f64], x: &[L]) -> L {
     let n = x.len();
-    let mut total = 0.0;
+    let mut total = L::splat(0.0);
     for (i, row) in m.chunks_exact(n).enumerate() {
-        let mut sum = 0.0;
-        for (a, b) in row.iter().zip(x) {
-            sum += a * b;
+        let mut sum = L::splat(0.0);
+        for (&a, &b) in row.iter().zip(x) {
+            sum = sum + b * a;
         }
-        total += x[i] * sum;
+        total = total + x[i] * sum;
     }
     total
 }
@@ -1155,39 +1156,78 @@ impl Simulator for Lqg {
         x.fill(0.0);
         let mut v = [0.0; MAX_SMALL];
         mul(&mut v[..self.p], &self.rows.v_root, noise);
-        mul(estimate, &self.rows.l, &v[..self.p]);
+        mul::<f64>(estimate, &self.rows.l, &v[..self.p]);
     }
 
     fn observe(&self, state: &[f64], observation: &mut [f64]) {
-        observation.copy_from_slice(&state[self.n..]);
+        self.observe_lanes(state, observation);
     }
 
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
+        self.step_lanes(state, action, noise).into()
+    }
+}
+
+impl LaneSimulator for Lqg {
+    #[inline(always)]
+    fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {
+        observation.copy_from_slice(&state[self.n..]);
+    }
+
+    /// The step, with stack buffers of the smallest size class that holds the system
+    /// (initializing 32 lanes of 8 for a system of 2 would cost more than the step).
+    #[inline(always)]
+    fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
+        match self.n.max(self.p) {
+            0..=4 => self.step_in(&mut [[L::splat(0.0); 4]; 5], state, action, noise),
+            5..=8 => self.step_in(&mut [[L::splat(0.0); 8]; 5], state, action, noise),
+            // Larger systems are rare, and arrays of 32 lanes would cost more to
+            // compile than to allocate.
+            width => {
+                let mut buffers = vec![vec![L::splat(0.0); width]; 5];
+                self.step_in(&mut buffers, state, action, noise)
+            }
+        }
+    }
+}
+
+impl Lqg {
+    /// The step with five scratch buffers of at least `max(n, p)` lanes each.
+    #[inline(always)]
+    fn step_in<L: Lane, B: AsMut<[L]>>(
+        &self,
+        buffers: &mut [B],
+        state: &mut [L],
+        action: &[L],
+        noise: &[L],
+    ) -> LaneTransition<L> {
         let (n, p) = (self.n, self.p);
         let rows = &self.rows;
         let cost = quadratic(&rows.q, &state[..n]) + quadratic(&rows.r, action);
 
-        let mut buffers = [[0.0; MAX_SMALL]; 4];
-        let [next_x, prior, noise_term, innovation] = &mut buffers;
+        let [next_x, prior, noise_term, innovation, predicted] = buffers else {
+            unreachable!("five buffers")
+        };
+        let (next_x, prior, noise_term) = (next_x.as_mut(), prior.as_mut(), noise_term.as_mut());
+        let (innovation, predicted) = (innovation.as_mut(), predicted.as_mut());
         // x' = A x + B u + W^½ ε_w
         mul(&mut next_x[..n], &rows.a, &state[..n]);
         mul(&mut noise_term[..n], &rows.b, action);
         mul(&mut innovation[..n], &rows.w_root, &noise[..n]);
         for i in 0..n {
-            next_x[i] += noise_term[i] + innovation[i];
+            next_x[i] = next_x[i] + (noise_term[i] + innovation[i]);
         }
         // x̂⁻ = A x̂ + B u
         mul(&mut prior[..n], &rows.a, &state[n..]);
         for i in 0..n {
-            prior[i] += noise_term[i];
+            prior[i] = prior[i] + noise_term[i];
         }
         // y − C x̂⁻ = C x' + V^½ ε_v − C x̂⁻
         mul(&mut innovation[..p], &rows.c, &next_x[..n]);
         mul(&mut noise_term[..p], &rows.v_root, &noise[n..n + p]);
-        let mut predicted = [0.0; MAX_SMALL];
         mul(&mut predicted[..p], &rows.c, &prior[..n]);
         for i in 0..p {
-            innovation[i] += noise_term[i] - predicted[i];
+            innovation[i] = innovation[i] + (noise_term[i] - predicted[i]);
         }
         // x̂ = x̂⁻ + L (y − C x̂⁻)
         mul(&mut noise_term[..n], &rows.l, &innovation[..p]);
@@ -1195,9 +1235,9 @@ impl Simulator for Lqg {
         for i in 0..n {
             state[n + i] = prior[i] + noise_term[i];
         }
-        Transition {
+        LaneTransition {
             reward: -cost,
-            terminated: false,
+            terminated: L::Mask::splat(false),
         }
     }
 }

@@ -24,7 +24,8 @@
 //! - step: 1 normal `ε`, a force disturbance adding `0.0015 · force_noise_std · ε` to the
 //!   velocity update (default `force_noise_std` 0.1, a tenth of full thrust).
 
-use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
+use pegasus_core::{ActionSpace, Draws, LaneSimulator, LaneTransition, Simulator, Transition};
+use pegasus_lanes::{Lane, Mask, math};
 use serde::Deserialize;
 
 /// Settable parameters (`--env-config`).
@@ -63,92 +64,118 @@ impl MountainCar {
     }
 }
 
-/// A number as NumPy 2 holds it in gymnasium's step: a float32 or float64 scalar, or
-/// a Python float, which is weakly typed and takes the precision of the NumPy scalar
-/// it meets (NEP 50).
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Scalar {
-    F32(f32),
-    F64(f64),
-    Py(f64),
+/// A lane of numbers as NumPy 2 holds them in gymnasium's step, each a float32 or
+/// float64 scalar, or a Python float, which is weakly typed and takes the precision of
+/// the NumPy scalar it meets (NEP 50). The kind is per lane: a lane's state may be
+/// float64 (right after a reset) while its neighbour's is float32.
+#[derive(Clone, Copy, Debug)]
+struct Scalar<L: Lane> {
+    value: L,
+    /// Lanes holding a float32.
+    single: L::Mask,
+    /// Lanes holding a Python float (the rest hold a float64).
+    python: L::Mask,
 }
 
-use Scalar::{F32, F64, Py};
-
-impl Scalar {
-    fn value(self) -> f64 {
-        match self {
-            F32(x) => f64::from(x),
-            F64(x) | Py(x) => x,
-        }
-    }
-
-    /// Whether NumPy computes `self ∘ other` in float32.
-    fn single(self, other: Scalar) -> bool {
-        matches!((self, other), (F32(_), F32(_) | Py(_)) | (Py(_), F32(_)))
-    }
-
-    fn combine(
-        self,
-        other: Scalar,
-        op64: fn(f64, f64) -> f64,
-        op32: fn(f32, f32) -> f32,
-    ) -> Scalar {
-        match (self, other) {
-            _ if self.single(other) => F32(op32(self.value() as f32, other.value() as f32)),
-            (Py(a), Py(b)) => Py(op64(a, b)),
-            _ => F64(op64(self.value(), other.value())),
-        }
-    }
-
-    fn add(self, other: Scalar) -> Scalar {
-        self.combine(other, |a, b| a + b, |a, b| a + b)
-    }
-
-    fn sub(self, other: Scalar) -> Scalar {
-        self.combine(other, |a, b| a - b, |a, b| a - b)
-    }
-
-    fn mul(self, other: Scalar) -> Scalar {
-        self.combine(other, |a, b| a * b, |a, b| a * b)
-    }
-
-    /// The comparison operands, in the precision NumPy compares them in.
-    fn compared(self, other: Scalar) -> (f64, f64) {
-        if self.single(other) {
-            (
-                f64::from(self.value() as f32),
-                f64::from(other.value() as f32),
-            )
-        } else {
-            (self.value(), other.value())
-        }
-    }
-
-    fn gt(self, other: Scalar) -> bool {
-        let (a, b) = self.compared(other);
-        a > b
-    }
-
-    fn lt(self, other: Scalar) -> bool {
-        let (a, b) = self.compared(other);
-        a < b
-    }
-
-    fn ge(self, other: Scalar) -> bool {
-        let (a, b) = self.compared(other);
-        a >= b
-    }
-
-    fn eq(self, other: Scalar) -> bool {
-        let (a, b) = self.compared(other);
-        a == b
+/// A lane of float32 scalars.
+#[inline(always)]
+fn single<L: Lane>(x: L) -> Scalar<L> {
+    Scalar {
+        value: x.round_to_f32(),
+        single: L::Mask::splat(true),
+        python: L::Mask::splat(false),
     }
 }
 
-/// Whether `x` is a float32 value.
-fn is_single(x: f64) -> bool {
-    f64::from(x as f32) == x
+/// A Python float in every lane.
+#[inline(always)]
+fn python<L: Lane>(x: f64) -> Scalar<L> {
+    Scalar {
+        value: L::splat(x),
+        single: L::Mask::splat(false),
+        python: L::Mask::splat(true),
+    }
+}
+
+impl<L: Lane> Scalar<L> {
+    /// The lanes where NumPy computes `self ∘ other` in float32.
+    #[inline(always)]
+    fn in_single(self, other: Scalar<L>) -> L::Mask {
+        (self.single & (other.single | other.python)) | (self.python & other.single)
+    }
+
+    /// `self ∘ other` in each lane's precision. A float32 operation is the float64 one
+    /// rounded to float32: with 53 ≥ 2·24 + 2 bits, the double rounding is exact.
+    #[inline(always)]
+    fn combine(self, other: Scalar<L>, op: fn(L, L) -> L) -> Scalar<L> {
+        let (a, b) = self.compared(other);
+        let single = self.in_single(other);
+        let exact = op(a, b);
+        Scalar {
+            value: L::select(single, exact.round_to_f32(), exact),
+            single,
+            python: self.python & other.python,
+        }
+    }
+
+    #[inline(always)]
+    fn add(self, other: Scalar<L>) -> Scalar<L> {
+        self.combine(other, |a, b| a + b)
+    }
+
+    #[inline(always)]
+    fn sub(self, other: Scalar<L>) -> Scalar<L> {
+        self.combine(other, |a, b| a - b)
+    }
+
+    #[inline(always)]
+    fn mul(self, other: Scalar<L>) -> Scalar<L> {
+        self.combine(other, |a, b| a * b)
+    }
+
+    /// The operands, in the precision NumPy computes or compares them in.
+    #[inline(always)]
+    fn compared(self, other: Scalar<L>) -> (L, L) {
+        let single = self.in_single(other);
+        (
+            L::select(single, self.value.round_to_f32(), self.value),
+            L::select(single, other.value.round_to_f32(), other.value),
+        )
+    }
+
+    #[inline(always)]
+    fn gt(self, other: Scalar<L>) -> L::Mask {
+        let (a, b) = self.compared(other);
+        a.gt(b)
+    }
+
+    #[inline(always)]
+    fn lt(self, other: Scalar<L>) -> L::Mask {
+        let (a, b) = self.compared(other);
+        a.lt(b)
+    }
+
+    #[inline(always)]
+    fn ge(self, other: Scalar<L>) -> L::Mask {
+        let (a, b) = self.compared(other);
+        a.ge(b)
+    }
+
+    #[inline(always)]
+    fn eq(self, other: Scalar<L>) -> L::Mask {
+        let (a, b) = self.compared(other);
+        a.eq(b)
+    }
+
+    /// `other` in the lanes of `mask`, else `self`: an assignment under an `if`.
+    #[inline(always)]
+    fn replaced(self, mask: L::Mask, other: Scalar<L>) -> Scalar<L> {
+        Scalar {
+            value: L::select(mask, other.value, self.value),
+            single: (mask & other.single) | (!mask & self.single),
+            python: (mask & other.python) | (!mask & self.python),
+        }
+    }
 }
 
 impl Simulator for MountainCar {
@@ -194,51 +221,64 @@ impl Simulator for MountainCar {
     }
 
     fn observe(&self, state: &[f64], observation: &mut [f64]) {
-        observation.copy_from_slice(state);
+        self.observe_lanes(state, observation);
     }
 
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
-        let single = state.iter().all(|&x| is_single(x));
-        let (position, velocity) = if single {
-            (F32(state[0] as f32), F32(state[1] as f32))
-        } else {
-            (F64(state[0]), F64(state[1]))
+        self.step_lanes(state, action, noise).into()
+    }
+}
+
+impl LaneSimulator for MountainCar {
+    #[inline(always)]
+    fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {
+        observation.copy_from_slice(state);
+    }
+
+    #[inline(always)]
+    fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
+        // A state whose components are both float32 values is a float32 state.
+        let is_single = |x: L| x.round_to_f32().eq(x);
+        let stored = is_single(state[0]) & is_single(state[1]);
+        let kind = |x: L| Scalar {
+            value: x,
+            single: stored,
+            python: L::Mask::splat(false),
         };
+        let (position, velocity) = (kind(state[0]), kind(state[1]));
         // gymnasium: force = min(max(action[0], min_action), max_action), Python's own
         // min and max, which keep the float32 action unless it is clipped.
-        let action = F32(action[0] as f32);
-        let mut force = action;
-        if Py(-1.0).gt(force) {
-            force = Py(-1.0);
+        let action = single(action[0]);
+        let force = action;
+        let force = force.replaced(python(-1.0).gt(force), python(-1.0));
+        let force = force.replaced(python(1.0).lt(force), python(1.0));
+        let slope = Scalar {
+            value: math::cos(python(3.0).mul(position).value) * 0.0025,
+            single: L::Mask::splat(false),
+            python: L::Mask::splat(true),
+        };
+        let disturbance = Scalar {
+            value: noise[0] * (POWER * self.config.force_noise_std),
+            single: L::Mask::splat(false),
+            python: L::Mask::splat(true),
+        };
+        let velocity = velocity.add(force.mul(python(POWER)).sub(slope).add(disturbance));
+        let velocity = velocity.replaced(velocity.gt(python(MAX_SPEED)), python(MAX_SPEED));
+        let velocity = velocity.replaced(velocity.lt(python(-MAX_SPEED)), python(-MAX_SPEED));
+        let position = position.add(velocity);
+        let position = position.replaced(position.gt(python(MAX_POSITION)), python(MAX_POSITION));
+        let position = position.replaced(position.lt(python(MIN_POSITION)), python(MIN_POSITION));
+        let at_wall = position.eq(python(MIN_POSITION)) & velocity.lt(python(0.0));
+        let velocity = velocity.replaced(at_wall, python(0.0));
+        let terminated = position.ge(python(GOAL_POSITION)) & velocity.ge(python(0.0));
+        let a = action.value;
+        let bonus = L::select(terminated, L::splat(100.0), L::splat(0.0));
+        state[0] = position.value.round_to_f32();
+        state[1] = velocity.value.round_to_f32();
+        LaneTransition {
+            reward: bonus - a * a * 0.1,
+            terminated,
         }
-        if Py(1.0).lt(force) {
-            force = Py(1.0);
-        }
-        let slope = Py(0.0025 * Py(3.0).mul(position).value().cos());
-        let disturbance = Py(POWER * self.config.force_noise_std * noise[0]);
-        let mut velocity = velocity.add(force.mul(Py(POWER)).sub(slope).add(disturbance));
-        if velocity.gt(Py(MAX_SPEED)) {
-            velocity = Py(MAX_SPEED);
-        }
-        if velocity.lt(Py(-MAX_SPEED)) {
-            velocity = Py(-MAX_SPEED);
-        }
-        let mut position = position.add(velocity);
-        if position.gt(Py(MAX_POSITION)) {
-            position = Py(MAX_POSITION);
-        }
-        if position.lt(Py(MIN_POSITION)) {
-            position = Py(MIN_POSITION);
-        }
-        if position.eq(Py(MIN_POSITION)) && velocity.lt(Py(0.0)) {
-            velocity = Py(0.0);
-        }
-        let terminated = position.ge(Py(GOAL_POSITION)) && velocity.ge(Py(0.0));
-        let a = action.value();
-        let reward = if terminated { 100.0 } else { 0.0 } - a * a * 0.1;
-        state[0] = f64::from(position.value() as f32);
-        state[1] = f64::from(velocity.value() as f32);
-        Transition { reward, terminated }
     }
 }
 
@@ -248,15 +288,23 @@ mod tests {
 
     #[test]
     fn python_floats_take_the_precision_of_numpy_scalars() {
-        let third = F32(1.0 / 3.0);
-        assert_eq!(third.add(Py(0.1)), F32(1.0f32 / 3.0 + 0.1f32));
-        assert_eq!(
-            F64(1.0 / 3.0).add(F32(0.1)),
-            F64(1.0 / 3.0 + f64::from(0.1f32))
-        );
-        assert_eq!(Py(0.1).add(Py(0.2)), Py(0.1 + 0.2));
+        let f64_scalar = |x: f64| Scalar {
+            value: x,
+            single: false,
+            python: false,
+        };
+        let third = single(1.0 / 3.0);
+        let sum = third.add(python(0.1));
+        assert_eq!(sum.value, f64::from(1.0f32 / 3.0 + 0.1f32));
+        assert!(sum.single && !sum.python);
+        let mixed = f64_scalar(1.0 / 3.0).add(single(0.1));
+        assert_eq!(mixed.value, 1.0 / 3.0 + f64::from(0.1f32));
+        assert!(!mixed.single && !mixed.python);
+        let both = python::<f64>(0.1).add(python(0.2));
+        assert_eq!(both.value, 0.1 + 0.2);
+        assert!(both.python);
         // np.float32(0.1) == 0.1 under NEP 50.
-        assert!(F32(0.1).eq(Py(0.1)));
-        assert!(!F64(f64::from(0.1f32)).eq(Py(0.1)));
+        assert!(single(0.1).eq(python(0.1)));
+        assert!(!f64_scalar(f64::from(0.1f32)).eq(python(0.1)));
     }
 }

@@ -27,7 +27,8 @@
 
 use std::f64::consts::PI;
 
-use pegasus_core::{ActionSpace, Draws, Simulator, Transition};
+use pegasus_core::{ActionSpace, Draws, LaneSimulator, LaneTransition, Simulator, Transition};
+use pegasus_lanes::{Lane, Mask, math};
 use serde::Deserialize;
 
 /// Settable parameters (`--env-config`).
@@ -77,8 +78,9 @@ impl Pendulum {
 }
 
 /// The angle wrapped to `[−π, π)`, as gymnasium's `angle_normalize`.
-fn angle_normalize(theta: f64) -> f64 {
-    (theta + PI).rem_euclid(2.0 * PI) - PI
+#[inline(always)]
+fn angle_normalize<L: Lane>(theta: L) -> L {
+    math::rem_euclid(theta + PI, 2.0 * PI) - PI
 }
 
 impl Simulator for Pendulum {
@@ -124,31 +126,47 @@ impl Simulator for Pendulum {
     }
 
     fn observe(&self, state: &[f64], observation: &mut [f64]) {
-        let (sin, cos) = state[0].sin_cos();
-        observation.copy_from_slice(&[cos, sin, state[1]]);
+        self.observe_lanes(state, observation);
+    }
+
+    fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
+        self.step_lanes(state, action, noise).into()
+    }
+}
+
+impl LaneSimulator for Pendulum {
+    #[inline(always)]
+    fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {
+        let (sin, cos) = math::sin_cos(state[0]);
+        observation[0] = cos;
+        observation[1] = sin;
+        observation[2] = state[1];
     }
 
     #[inline(always)]
-    fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
+    fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
         let (theta, theta_dot) = (state[0], state[1]);
         // gymnasium's action space is float32, and under NumPy 2's promotion rules the
-        // terms in `u` stay float32: `3/(m l²)·u` and `0.001·u²` are float32 products.
-        let u = action[0].clamp(-MAX_TORQUE, MAX_TORQUE) as f32;
-        let control_cost = f64::from(0.001f32 * (u * u));
+        // terms in `u` stay float32: `3/(m l²)·u` and `0.001·u²` are float32 products
+        // (the float64 product of two float32s rounded to float32 is float32's).
+        let u = action[0]
+            .clamp(L::splat(-MAX_TORQUE), L::splat(MAX_TORQUE))
+            .round_to_f32();
+        let control_cost = ((u * u).round_to_f32() * f64::from(0.001f32)).round_to_f32();
         let wrapped = angle_normalize(theta);
-        let cost = wrapped * wrapped + 0.1 * (theta_dot * theta_dot) + control_cost;
+        let cost = wrapped * wrapped + (theta_dot * theta_dot) * 0.1 + control_cost;
 
         let torque_gain = 3.0 / (MASS * LENGTH * LENGTH); // angular acceleration per N·m
-        let torque_term = f64::from(torque_gain as f32 * u)
-            + torque_gain * self.config.torque_noise_std * noise[0];
-        let theta_dot =
-            theta_dot + (3.0 * self.config.g / (2.0 * LENGTH) * theta.sin() + torque_term) * DT;
-        let theta_dot = theta_dot.clamp(-MAX_SPEED, MAX_SPEED);
+        let torque_term = (u * f64::from(torque_gain as f32)).round_to_f32()
+            + noise[0] * (torque_gain * self.config.torque_noise_std);
+        let gravity_gain = 3.0 * self.config.g / (2.0 * LENGTH);
+        let theta_dot = theta_dot + (math::sin(theta) * gravity_gain + torque_term) * DT;
+        let theta_dot = theta_dot.clamp(L::splat(-MAX_SPEED), L::splat(MAX_SPEED));
         state[0] = theta + theta_dot * DT;
         state[1] = theta_dot;
-        Transition {
+        LaneTransition {
             reward: -cost,
-            terminated: false,
+            terminated: L::Mask::splat(false),
         }
     }
 }

@@ -97,8 +97,9 @@ pub struct BenchReport {
 
 impl BenchConfig {
     /// The workload: `candidates` copies of the policy of `policy_file` (or, without
-    /// one, a linear policy: cartpole's balancing one, zeros elsewhere), each scaled a
-    /// little differently, on `scenarios` scenarios of seed 1 and `horizon` steps.
+    /// one, a linear policy: cartpole's balancing one, the helicopter's hovering one,
+    /// zeros elsewhere), each scaled a little differently, on `scenarios` scenarios of
+    /// seed 1 and `horizon` steps.
     pub fn workload(
         env: &str,
         policy_file: Option<&std::path::Path>,
@@ -140,6 +141,7 @@ impl BenchConfig {
         })?;
         let base = match policy_file {
             None if env == "cartpole" => pegasus_envs::BALANCING_POLICY.to_vec(),
+            None if env == "helicopter-hover" => pegasus_envs::HOVERING_POLICY.to_vec(),
             _ => theta,
         };
         let thetas = (0..candidates)
@@ -157,12 +159,12 @@ struct Contender {
     bytes: Option<u64>,
 }
 
-fn median(values: &mut [f64]) -> f64 {
+pub(crate) fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     values[values.len() / 2]
 }
 
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
+pub(crate) fn same_bits(a: &[f64], b: &[f64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 

@@ -54,6 +54,9 @@ pub struct FarmSettings {
     /// The arguments that make `program` a worker, before the run's address
     /// (`worker`; `-m pegasus.farm_worker` when `program` is a Python interpreter).
     pub worker_args: Vec<std::ffi::OsString>,
+    /// Variables added to every worker's environment (the conformance tests run
+    /// workers on other instruction sets with `PEGASUS_ISA`).
+    pub worker_env: Vec<(std::ffi::OsString, std::ffi::OsString)>,
 }
 
 /// The most threads or worker processes one backend may have.
@@ -103,6 +106,7 @@ impl FarmSettings {
             spin: Duration::from_micros(Self::SPIN_US),
             python: Self::default_python(),
             worker_args: vec!["worker".into()],
+            worker_env: Vec::new(),
         }
     }
 
@@ -208,7 +212,7 @@ pub fn build_evaluator(
             Box::new(InProcess::new(task, backend.workers, backend.noise_memory))
         }
         BackendKind::Farm => {
-            let (program, args, env) = if foreign {
+            let (program, args, mut env) = if foreign {
                 crate::gym::worker_command(&backend.farm.python)
             } else {
                 (
@@ -217,6 +221,7 @@ pub fn build_evaluator(
                     Vec::new(),
                 )
             };
+            env.extend(backend.farm.worker_env.iter().cloned());
             let options = FarmOptions {
                 noise_budget: backend.noise_memory,
                 spin: backend.farm.spin,

@@ -1,0 +1,181 @@
+//! The [`Lane`] and [`Mask`] traits, and the lane of width 1: `f64` and `bool`.
+
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+/// `WIDTH` f64 values that every operation treats one by one, each exactly as the
+/// scalar operation would.
+///
+/// Kernels are generic over `Lane` and written with its operators (also with an f64
+/// on the right: `x * 2.0`) and [`crate::math`] only; comparisons give a [`Mask`], and [`Lane::select`] replaces a branch.
+pub trait Lane:
+    Copy
+    + Send
+    + Sync
+    + 'static
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    /// Values held.
+    const WIDTH: usize;
+    /// One truth value per lane.
+    type Mask: Mask;
+
+    /// Every lane `x`.
+    fn splat(x: f64) -> Self;
+    /// Lane `i` is `f(i)`.
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    /// Lane `i`'s value.
+    fn get(self, i: usize) -> f64;
+    /// Lane `i` set to `x`.
+    fn set(&mut self, i: usize, x: f64);
+
+    /// The correctly rounded square root (IEEE: the same on every instruction set).
+    fn sqrt(self) -> Self;
+    /// `|x|` (clears the sign bit).
+    fn abs(self) -> Self;
+    /// Rounded to the nearest f32 and back: what float32 arithmetic stores.
+    fn round_to_f32(self) -> Self;
+
+    /// `self < other`, lane by lane (false where either is NaN).
+    fn lt(self, other: Self) -> Self::Mask;
+    /// `self ≤ other`.
+    fn le(self, other: Self) -> Self::Mask;
+    /// `self > other`.
+    fn gt(self, other: Self) -> Self::Mask;
+    /// `self ≥ other`.
+    fn ge(self, other: Self) -> Self::Mask;
+    /// `self == other`.
+    fn eq(self, other: Self) -> Self::Mask;
+    /// `if_true` where `mask` holds, else `if_false`.
+    fn select(mask: Self::Mask, if_true: Self, if_false: Self) -> Self;
+
+    /// `2^k` for integer-valued `k` in `[−1022, 1023]` (built from its bits).
+    fn exp2_int(k: Self) -> Self;
+    /// `(m, e)` with `x = m · 2^e`, `m` in `[1, 2)`, for positive normal `x`.
+    fn split_exponent(self) -> (Self, Self);
+
+    /// `x` limited to `[low, high]` as `f64::clamp` does: `low` if `x < low`, then
+    /// `high` if above; NaN stays NaN.
+    #[inline(always)]
+    fn clamp(self, low: Self, high: Self) -> Self {
+        let x = Self::select(self.lt(low), low, self);
+        Self::select(x.gt(high), high, x)
+    }
+
+    /// `x` where `x ≥ y` fails, else `y`, as Python's `max(x, y)` keeps `x` unless
+    /// `y > x`.
+    #[inline(always)]
+    fn max_keep_first(self, other: Self) -> Self {
+        Self::select(other.gt(self), other, self)
+    }
+}
+
+/// One truth value per lane.
+pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
+    /// Every lane `b`.
+    fn splat(b: bool) -> Self;
+    /// Lane `i` is `f(i)`.
+    fn from_fn(f: impl FnMut(usize) -> bool) -> Self;
+    /// Lane `i`'s value.
+    fn get(self, i: usize) -> bool;
+    /// Whether any lane holds.
+    fn any(self) -> bool;
+    /// Whether every lane holds.
+    fn all(self) -> bool;
+}
+
+impl Lane for f64 {
+    const WIDTH: usize = 1;
+    type Mask = bool;
+
+    #[inline(always)]
+    fn splat(x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> f64 {
+        f(0)
+    }
+    #[inline(always)]
+    fn get(self, _: usize) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn set(&mut self, _: usize, x: f64) {
+        *self = x;
+    }
+    #[inline(always)]
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> f64 {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn round_to_f32(self) -> f64 {
+        f64::from(self as f32)
+    }
+    #[inline(always)]
+    fn lt(self, other: f64) -> bool {
+        self < other
+    }
+    #[inline(always)]
+    fn le(self, other: f64) -> bool {
+        self <= other
+    }
+    #[inline(always)]
+    fn gt(self, other: f64) -> bool {
+        self > other
+    }
+    #[inline(always)]
+    fn ge(self, other: f64) -> bool {
+        self >= other
+    }
+    #[inline(always)]
+    fn eq(self, other: f64) -> bool {
+        self == other
+    }
+    #[inline(always)]
+    fn select(mask: bool, if_true: f64, if_false: f64) -> f64 {
+        if mask { if_true } else { if_false }
+    }
+    #[inline(always)]
+    fn exp2_int(k: f64) -> f64 {
+        crate::wide::exp2_int_bits(k)
+    }
+    #[inline(always)]
+    fn split_exponent(self) -> (f64, f64) {
+        crate::wide::split_exponent_bits(self)
+    }
+}
+
+impl Mask for bool {
+    #[inline(always)]
+    fn splat(b: bool) -> bool {
+        b
+    }
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> bool) -> bool {
+        f(0)
+    }
+    #[inline(always)]
+    fn get(self, _: usize) -> bool {
+        self
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self
+    }
+    #[inline(always)]
+    fn all(self) -> bool {
+        self
+    }
+}
