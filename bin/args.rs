@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
-use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::builder::TypedValueParser;
 use clap::{Args, Parser, Subcommand};
+use pegasus_cli::{one_of, positive_count};
 use pegasus_core::PolicyKind;
 use pegasus_optim::RestartScheme;
 use pegasus_session::{
@@ -184,16 +185,6 @@ pub struct EvalArgs {
     pub episodes: bool,
     #[command(flatten)]
     pub show: ShowArgs,
-}
-
-/// A value parser for one of `names`, each turned into its value by `find`: clap
-/// lists the names in help and in its errors.
-fn one_of<T: Clone + Send + Sync + 'static>(
-    names: impl IntoIterator<Item = &'static str>,
-    find: fn(&str) -> Option<T>,
-) -> impl TypedValueParser<Value = T> {
-    PossibleValuesParser::new(names.into_iter().collect::<Vec<_>>())
-        .map(move |name| find(&name).expect("clap admits only the listed names"))
 }
 
 fn optimizer_name() -> impl TypedValueParser<Value = OptimizerName> {
@@ -453,15 +444,6 @@ pub struct LandscapeArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-}
-
-/// A count that must be at least 1.
-fn positive_count(text: &str) -> Result<usize, String> {
-    match text.parse::<i128>() {
-        Ok(n) if n >= 1 && n <= usize::MAX as i128 => Ok(n as usize),
-        Ok(n) => Err(format!("{n} is not a count of at least 1")),
-        Err(_) => Err(format!("`{text}` is not a whole number")),
-    }
 }
 
 #[derive(Debug, Args)]

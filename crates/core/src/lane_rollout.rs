@@ -12,10 +12,10 @@ use std::ops::Range;
 use pegasus_lanes::{Lane, LaneKernel, Mask};
 
 use crate::policy::{PolicyClass, StepView};
-use crate::rollout::{Episode, Horizon, Workspace, rollout_observed};
+use crate::rollout::{Episode, Horizon};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
 use crate::simulator::{LaneSimulator, Payoff, Simulator};
-use crate::task::{Environment, NoiseCache, Task};
+use crate::task::{Environment, NoiseCache, Task, episodes_of};
 
 /// A [`LaneSimulator`] whose payoffs the lane kernel computes, with the lanes of
 /// [`Task::isa`]. The environment builders wrap every simulator that has lanes.
@@ -62,20 +62,7 @@ impl<S: LaneSimulator + 'static> Environment for InLanes<S> {
         on_step: &mut dyn FnMut(usize, &StepView<'_>),
         on_episode: &mut dyn FnMut(usize, Episode),
     ) {
-        let mut workspace = Workspace::new(&self.0, task.policy());
-        for j in range {
-            let mut noise = task.noise(&self.0, scenarios, j);
-            let episode = rollout_observed(
-                &self.0,
-                task.policy(),
-                theta,
-                &mut noise,
-                task.horizon(),
-                &mut workspace,
-                &mut |view| on_step(j, view),
-            );
-            on_episode(j, episode);
-        }
+        episodes_of(&self.0, task, scenarios, theta, range, on_step, on_episode);
     }
 }
 

@@ -88,20 +88,34 @@ impl<S: Simulator + 'static> Environment for S {
         on_step: &mut dyn FnMut(usize, &StepView<'_>),
         on_episode: &mut dyn FnMut(usize, Episode),
     ) {
-        let mut workspace = Workspace::new(self, &task.policy);
-        for j in range {
-            let mut noise = task.noise(self, scenarios, j);
-            let episode = rollout_observed(
-                self,
-                &task.policy,
-                theta,
-                &mut noise,
-                task.horizon,
-                &mut workspace,
-                &mut |view| on_step(j, view),
-            );
-            on_episode(j, episode);
-        }
+        episodes_of(self, task, scenarios, theta, range, on_step, on_episode);
+    }
+}
+
+/// θ's episodes on the scenarios `range`, one scalar rollout each: what every
+/// environment's [`Environment::episodes`] runs.
+pub(crate) fn episodes_of<S: Simulator>(
+    sim: &S,
+    task: &Task,
+    scenarios: &ScenarioSet,
+    theta: &[f64],
+    range: Range<usize>,
+    on_step: &mut dyn FnMut(usize, &StepView<'_>),
+    on_episode: &mut dyn FnMut(usize, Episode),
+) {
+    let mut workspace = Workspace::new(sim, &task.policy);
+    for j in range {
+        let mut noise = task.noise(sim, scenarios, j);
+        let episode = rollout_observed(
+            sim,
+            &task.policy,
+            theta,
+            &mut noise,
+            task.horizon,
+            &mut workspace,
+            &mut |view| on_step(j, view),
+        );
+        on_episode(j, episode);
     }
 }
 

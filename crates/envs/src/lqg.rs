@@ -1181,8 +1181,7 @@ impl LaneSimulator for Lqg {
         match self.n.max(self.p) {
             0..=4 => self.step_in(&mut [[L::splat(0.0); 4]; 5], state, action, noise),
             5..=8 => self.step_in(&mut [[L::splat(0.0); 8]; 5], state, action, noise),
-            // Larger systems are rare, and arrays of 32 lanes would cost more to
-            // compile than to allocate.
+            // Larger systems (rare) take heap buffers rather than a third size class.
             width => {
                 let mut buffers = vec![vec![L::splat(0.0); width]; 5];
                 self.step_in(&mut buffers, state, action, noise)

@@ -68,13 +68,6 @@ pub trait Lane:
         let x = Self::select(self.lt(low), low, self);
         Self::select(x.gt(high), high, x)
     }
-
-    /// `x` where `x ≥ y` fails, else `y`, as Python's `max(x, y)` keeps `x` unless
-    /// `y > x`.
-    #[inline(always)]
-    fn max_keep_first(self, other: Self) -> Self {
-        Self::select(other.gt(self), other, self)
-    }
 }
 
 /// One truth value per lane.

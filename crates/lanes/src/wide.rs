@@ -183,10 +183,11 @@ impl<const N: usize> Lane for F64s<N> {
     }
     #[inline(always)]
     fn split_exponent(self) -> (F64s<N>, F64s<N>) {
-        (
-            map(self.0, |x| split_exponent_bits(x).0),
-            map(self.0, |x| split_exponent_bits(x).1),
-        )
+        let (mut m, mut e) = ([0.0; N], [0.0; N]);
+        for i in 0..N {
+            (m[i], e[i]) = split_exponent_bits(self.0[i]);
+        }
+        (F64s(m), F64s(e))
     }
 }
 

@@ -72,17 +72,9 @@ pub fn bench_kernels(config: &KernelBenchConfig) -> Result<KernelReport, Session
     let isas = Isa::available();
     let mut rows = Vec::new();
     for env in &envs {
-        let horizon = pegasus_envs::build(env, None)?
-            .simulator()
-            .default_horizon()
-            .min(KERNEL_BENCH_HORIZON);
-        let (spec, thetas) = BenchConfig::workload(
-            env,
-            None,
-            Some(horizon),
-            config.scenarios,
-            config.candidates,
-        )?;
+        let (mut spec, thetas) =
+            BenchConfig::workload(env, None, None, config.scenarios, config.candidates)?;
+        spec.horizon = spec.horizon.min(KERNEL_BENCH_HORIZON);
         let task = pegasus_envs::build_task(&spec)?;
         // An environment without lanes has one kernel: the scalar one.
         let kernels: Vec<Isa> = if task.has_lanes() {

@@ -6,9 +6,8 @@
 use std::ffi::OsString;
 use std::path::Path;
 
-use anyhow::Result;
 use clap::ArgMatches;
-use pegasus_session::FlagValue;
+use pegasus_session::{ConfigFileError, FlagValue};
 
 /// Flags a config file does not hold: where a run goes and what to do with one there.
 const NOT_IN_CONFIG: [&str; 6] = ["config", "out", "resume", "overwrite", "help", "version"];
@@ -19,7 +18,10 @@ const NOT_WRITTEN: [&str; 3] = ["progress", "quiet", "json"];
 
 /// `args` with the flags of `train --config FILE` put right after `train`; the
 /// arguments of other commands unchanged.
-pub fn expand(args: Vec<OsString>, train: &clap::Command) -> Result<Vec<OsString>> {
+pub fn expand(
+    args: Vec<OsString>,
+    train: &clap::Command,
+) -> Result<Vec<OsString>, ConfigFileError> {
     if args.get(1).is_none_or(|a| a != "train") {
         return Ok(args);
     }
