@@ -92,3 +92,37 @@ fn bench_measures_every_backend_on_the_same_bits() {
     assert_eq!(trips.len(), 2);
     assert!(number(&trips[0], "median_us") > 0.0);
 }
+
+#[test]
+fn bench_kernels_prints_one_row_per_environment_and_kernel() {
+    let rows = run_json(&[
+        "bench",
+        "--kernels",
+        "--env",
+        "cartpole",
+        "--scenarios",
+        "9",
+        "--candidates",
+        "2",
+        "--repeats",
+        "1",
+        "--json",
+    ]);
+    let rows = rows.as_array().expect("an array of rows");
+    let isas: Vec<&str> = rows.iter().map(|r| r["isa"].as_str().unwrap()).collect();
+    assert_eq!(isas[..2], ["scalar", "sse2"], "{rows:?}");
+    for row in rows {
+        assert_eq!(row["env"], "cartpole");
+        let scalar = row["isa"] == "scalar";
+        assert_eq!(row["kernel"], if scalar { "scalar" } else { "lanes" });
+        assert!(row["steps_per_second"].as_f64().unwrap() > 0.0, "{row}");
+    }
+    assert_eq!(rows[0]["speedup_over_scalar"].as_f64().unwrap(), 1.0);
+    let refused = run(&["bench", "--kernels", "--policy", "p.json"]);
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("--policy") && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+}
