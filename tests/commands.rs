@@ -110,7 +110,14 @@ fn bench_kernels_prints_one_row_per_environment_and_kernel() {
     ]);
     let rows = rows.as_array().expect("an array of rows");
     let isas: Vec<&str> = rows.iter().map(|r| r["isa"].as_str().unwrap()).collect();
-    assert_eq!(isas[..2], ["scalar", "sse2"], "{rows:?}");
+    let available: Vec<&str> = pegasus_core::Isa::available()
+        .iter()
+        .map(|isa| isa.name())
+        .collect();
+    assert_eq!(
+        isas, available,
+        "scalar first, then every ISA this CPU has: {rows:?}"
+    );
     for row in rows {
         assert_eq!(row["env"], "cartpole");
         let scalar = row["isa"] == "scalar";

@@ -60,7 +60,7 @@ fn payoffs(
 #[test]
 fn every_kernel_gives_the_scalar_bits_on_every_environment() {
     let isas = Isa::available();
-    assert!(isas.contains(&Isa::Scalar) && isas.contains(&Isa::Sse2));
+    assert_eq!(isas[0], Isa::Scalar);
     let mut compared = 0;
     for info in pegasus_envs::ENVIRONMENTS {
         let env = pegasus_envs::build(info.id, None).expect("environment");

@@ -102,7 +102,12 @@ fn derivatives<L: Lane>(s: [L; 4], a: L) -> [L; 4] {
 /// `y + h·k`, componentwise.
 #[inline(always)]
 fn offset<L: Lane>(y: [L; 4], h: f64, k: [L; 4]) -> [L; 4] {
-    std::array::from_fn(|i| y[i] + k[i] * h)
+    [
+        y[0] + k[0] * h,
+        y[1] + k[1] * h,
+        y[2] + k[2] * h,
+        y[3] + k[3] * h,
+    ]
 }
 
 /// One classical Runge–Kutta step of length `DT`, as gymnasium's `rk4`.
@@ -113,7 +118,11 @@ fn rk4<L: Lane>(y0: [L; 4], a: L) -> [L; 4] {
     let k2 = derivatives(offset(y0, dt2, k1), a);
     let k3 = derivatives(offset(y0, dt2, k2), a);
     let k4 = derivatives(offset(y0, DT, k3), a);
-    std::array::from_fn(|i| y0[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (DT / 6.0))
+    let mut y = y0;
+    for i in 0..4 {
+        y[i] = y0[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (DT / 6.0);
+    }
+    y
 }
 
 /// `x` wrapped into `[m, M]` by whole turns, as gymnasium's `wrap`: each lane loops
@@ -197,12 +206,11 @@ impl LaneSimulator for Acrobot {
 
     #[inline(always)]
     fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
-        let chosen = |k: usize| action[0].eq(L::splat(k as f64));
         let available = L::select(
-            chosen(0),
+            action[0].eq(L::splat(0.0)),
             L::splat(AVAIL_TORQUE[0]),
             L::select(
-                chosen(1),
+                action[0].eq(L::splat(1.0)),
                 L::splat(AVAIL_TORQUE[1]),
                 L::splat(AVAIL_TORQUE[2]),
             ),

@@ -214,9 +214,15 @@ impl<L: Lane> Vector<L> {
     /// The lanes with a component beyond `limit` (or not a number).
     #[inline(always)]
     fn beyond(&self, limit: f64) -> L::Mask {
-        let out = |v: L| !v.eq(v) | v.abs().gt(L::splat(limit));
-        out(self.x) | out(self.y) | out(self.z)
+        outside(self.x, limit) | outside(self.y, limit) | outside(self.z, limit)
     }
+}
+
+/// The lanes where `v` is beyond `±limit` or not a number. (A function, not a
+/// closure: kernel code must inline, and closures are inlined only when small.)
+#[inline(always)]
+fn outside<L: Lane>(v: L, limit: f64) -> L::Mask {
+    !v.eq(v) | v.abs().gt(L::splat(limit))
 }
 
 /// A quaternion of lanes, `w + i·x + j·y + k·z`.
@@ -318,7 +324,9 @@ impl<L: Lane> Flight<L> {
                 w: state[12],
                 v: Vector::read(&state[9..12]),
             },
-            disturbance: std::array::from_fn(|i| state[13 + i]),
+            disturbance: [
+                state[13], state[14], state[15], state[16], state[17], state[18],
+            ],
             wind: Vector {
                 x: state[19],
                 y: state[20],
@@ -499,7 +507,13 @@ impl LaneSimulator for Helicopter {
         for (i, n) in flight.disturbance.iter_mut().enumerate() {
             *n = *n * NOISE_MEMORY + noise[i] * (0.2 * 2.0 * NOISE_STD[i] * scale);
         }
-        let a: [L; 4] = std::array::from_fn(|i| action[i].clamp(L::splat(-1.0), L::splat(1.0)));
+        let (low, high) = (L::splat(-1.0), L::splat(1.0));
+        let a = [
+            action[0].clamp(low, high),
+            action[1].clamp(low, high),
+            action[2].clamp(low, high),
+            action[3].clamp(low, high),
+        ];
         let mut crashed = L::Mask::splat(false);
         for _ in 0..SUBSTEPS {
             flight.substep(&a);

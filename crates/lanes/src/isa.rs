@@ -2,8 +2,6 @@
 
 use std::fmt;
 
-use crate::wide::F64s;
-
 /// A kernel generic over the lane type, run by [`dispatch`] with the lanes of an
 /// instruction set. Its `run` must be `#[inline(always)]`: inlined into the
 /// dispatcher's function, it is compiled for that function's instruction set.
@@ -17,12 +15,9 @@ pub trait LaneKernel {
 /// How a kernel steps its scenarios.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Isa {
-    /// One scenario at a time, in `f64` (no lanes).
+    /// One scenario at a time, in `f64` (no lanes): any CPU.
     Scalar,
-    /// 4 lanes in pairs of 128-bit registers: the x86-64 baseline, and any other
-    /// architecture's portable vectors.
-    Sse2,
-    /// 4 lanes in 256-bit registers.
+    /// 4 lanes in 256-bit registers (x86-64 since 2013).
     Avx2,
     /// 8 lanes in 512-bit registers.
     Avx512,
@@ -30,13 +25,12 @@ pub enum Isa {
 
 impl Isa {
     /// Every instruction set this build knows, narrowest first.
-    pub const ALL: [Isa; 4] = [Isa::Scalar, Isa::Sse2, Isa::Avx2, Isa::Avx512];
+    pub const ALL: [Isa; 3] = [Isa::Scalar, Isa::Avx2, Isa::Avx512];
 
     /// The name used in benchmark rows and messages.
     pub fn name(self) -> &'static str {
         match self {
             Isa::Scalar => "scalar",
-            Isa::Sse2 => "sse2",
             Isa::Avx2 => "avx2",
             Isa::Avx512 => "avx512",
         }
@@ -46,7 +40,7 @@ impl Isa {
     pub fn width(self) -> usize {
         match self {
             Isa::Scalar => 1,
-            Isa::Sse2 | Isa::Avx2 => 4,
+            Isa::Avx2 => 4,
             Isa::Avx512 => 8,
         }
     }
@@ -54,7 +48,7 @@ impl Isa {
     /// Whether this CPU can run it.
     pub fn is_available(self) -> bool {
         match self {
-            Isa::Scalar | Isa::Sse2 => true,
+            Isa::Scalar => true,
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
             #[cfg(target_arch = "x86_64")]
@@ -73,7 +67,7 @@ impl Isa {
     }
 
     /// The lanes a kernel uses unless told otherwise: the widest this CPU runs, the
-    /// fastest measured (`pegasus bench --kernels`). `PEGASUS_ISA=avx2` (or `sse2`,
+    /// fastest measured (`pegasus bench --kernels`). `PEGASUS_ISA=avx2` (or
     /// `scalar`) chooses another; every choice gives the same bits.
     pub fn preferred() -> Isa {
         static PREFERRED: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
@@ -110,7 +104,6 @@ pub fn dispatch<K: LaneKernel>(isa: Isa, kernel: K) -> K::Output {
     assert!(isa.is_available(), "this CPU has no {isa}");
     match isa {
         Isa::Scalar => kernel.run::<f64>(),
-        Isa::Sse2 => kernel.run::<F64s<4>>(),
         // SAFETY: the CPU has the instruction set, checked above.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { run_avx2(kernel) },
@@ -125,11 +118,179 @@ pub fn dispatch<K: LaneKernel>(isa: Isa, kernel: K) -> K::Output {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn run_avx2<K: LaneKernel>(kernel: K) -> K::Output {
-    kernel.run::<F64s<4>>()
+    kernel.run::<crate::avx2::F64x4>()
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn run_avx512<K: LaneKernel>(kernel: K) -> K::Output {
-    kernel.run::<F64s<8>>()
+    kernel.run::<crate::avx512::F64x8>()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Lane, Mask};
+
+    /// Inputs that reach every corner of the operations: signed zeros, infinities,
+    /// NaN, subnormals, halves (for ties), integers near 2⁵², values beyond f32.
+    const SPECIALS: [f64; 24] = [
+        0.0,
+        -0.0,
+        1.0,
+        -1.5,
+        2.5,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        5e-324,
+        -2.2250738585072014e-308,
+        1e-310,
+        4_503_599_627_370_497.0,
+        -3.0e38,
+        3.5e38,
+        1e-46,
+        0.1,
+        -7.25,
+        123_456.789,
+        -0.5,
+        1e300,
+        std::f64::consts::PI,
+        -1e-7,
+        42.0,
+        -1023.0,
+    ];
+
+    /// What every operation of [`Lane`] and [`Mask`] gives on inputs `x` and `y`.
+    #[derive(Debug, PartialEq)]
+    struct Results {
+        /// Per input: each operation's bits, then each mask's truth.
+        lanes: Vec<Vec<u64>>,
+        /// Per block of `WIDTH` inputs: each mask's `any`, then its `all`.
+        blocks: Vec<Vec<bool>>,
+        /// Whether `set` changed its lane alone, in every lane of every block.
+        set_changes_one_lane: bool,
+    }
+
+    struct Battery<'a>(&'a [f64], &'a [f64]);
+
+    impl LaneKernel for Battery<'_> {
+        type Output = Results;
+        #[inline(always)]
+        fn run<L: Lane>(self) -> Results {
+            let mut results = Results {
+                lanes: Vec::new(),
+                blocks: Vec::new(),
+                set_changes_one_lane: true,
+            };
+            let blocks = self
+                .0
+                .chunks_exact(L::WIDTH)
+                .zip(self.1.chunks_exact(L::WIDTH));
+            for (xs, ys) in blocks {
+                let x = L::from_fn(|i| xs[i]);
+                let y = L::from_fn(|i| ys[i]);
+                let positive = L::from_fn(|i| xs[i].abs().max(f64::MIN_POSITIVE));
+                let integer = L::from_fn(|i| (ys[i] % 1000.0).round());
+                let (m, e) = positive.split_exponent();
+                let (lt, eq) = (x.lt(y), x.eq(y));
+                let masks = [
+                    lt,
+                    x.le(y),
+                    x.gt(y),
+                    x.ge(y),
+                    eq,
+                    lt & eq,
+                    lt | eq,
+                    !lt,
+                    (!lt & x.eq(x)) | eq,
+                    L::Mask::splat(true),
+                    L::Mask::splat(false),
+                    L::Mask::from_fn(|i| xs[i] > 0.0),
+                ];
+                let values = [
+                    x + y,
+                    x - y,
+                    x * y,
+                    x / y,
+                    -x,
+                    x + 2.5,
+                    x - 2.5,
+                    x * 3.0,
+                    x / 7.0,
+                    x.sqrt(),
+                    x.abs(),
+                    x.round_to_f32(),
+                    L::select(lt, x, y),
+                    x.clamp(L::splat(-1.0), L::splat(1.0)),
+                    L::exp2_int(integer),
+                    m,
+                    e,
+                    L::splat(xs[0]),
+                ];
+                for i in 0..L::WIDTH {
+                    let mut row: Vec<u64> = values.iter().map(|v| v.get(i).to_bits()).collect();
+                    row.extend(masks.iter().map(|mask| u64::from(mask.get(i))));
+                    results.lanes.push(row);
+                    let mut changed = x;
+                    changed.set(i, 9.5);
+                    results.set_changes_one_lane &= (0..L::WIDTH).all(|j| {
+                        let expected = if j == i { 9.5 } else { xs[j] };
+                        changed.get(j).to_bits() == expected.to_bits()
+                    });
+                }
+                let any = masks.iter().map(|mask| mask.any());
+                results
+                    .blocks
+                    .push(any.chain(masks.iter().map(|mask| mask.all())).collect());
+            }
+            results
+        }
+    }
+
+    /// Every lane operation gives the scalar bits on every instruction set, lane by
+    /// lane, and `any`/`all` are those of the block's scalar truths.
+    #[test]
+    fn every_operation_gives_the_scalar_bits_on_every_isa() {
+        let xs: Vec<f64> = SPECIALS
+            .iter()
+            .chain(SPECIALS.iter().rev())
+            .copied()
+            .collect();
+        let mut ys = xs.clone();
+        ys.rotate_left(5);
+        let scalar = dispatch(Isa::Scalar, Battery(&xs, &ys));
+        assert!(scalar.set_changes_one_lane);
+        assert_eq!(
+            scalar.lanes[7][4],
+            f64::NAN.to_bits() ^ (1 << 63),
+            "-NaN flips the sign"
+        );
+        for isa in Isa::available() {
+            let wide = dispatch(isa, Battery(&xs, &ys));
+            assert!(wide.set_changes_one_lane, "{isa}: set");
+            // splat(xs[0]) is the block's first input: the one row that differs.
+            let splat = 17;
+            for (i, (a, b)) in scalar.lanes.iter().zip(&wide.lanes).enumerate() {
+                let first = i - i % isa.width();
+                assert_eq!(b[splat], xs[first].to_bits(), "{isa}: splat at {i}");
+                let (mut a, mut b) = (a.clone(), b.clone());
+                a.remove(splat);
+                b.remove(splat);
+                assert_eq!(a, b, "{isa}: x = {:e}, y = {:e}", xs[i], ys[i]);
+            }
+            let masks = scalar.blocks[0].len() / 2;
+            for (block, truths) in scalar.blocks.chunks_exact(isa.width()).zip(&wide.blocks) {
+                for k in 0..masks {
+                    let any = block.iter().any(|b| b[k]);
+                    let all = block.iter().all(|b| b[masks + k]);
+                    assert_eq!(
+                        (truths[k], truths[masks + k]),
+                        (any, all),
+                        "{isa}: mask {k}"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -2,6 +2,19 @@
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
+/// The sign bit of an f64.
+pub(crate) const SIGN_BIT: u64 = 1 << 63;
+/// The mantissa bits of an f64.
+pub(crate) const MANTISSA: u64 = (1 << 52) - 1;
+/// The bits of 1.0.
+pub(crate) const ONE_BITS: u64 = 0x3FF0_0000_0000_0000;
+/// `2⁵²`, and its bits: an integer `e < 2⁵²` or-ed into its mantissa gives `2⁵² + e`.
+pub(crate) const TWO_POW_52: f64 = 4_503_599_627_370_496.0;
+pub(crate) const TWO_POW_52_BITS: u64 = 0x4330_0000_0000_0000;
+/// `1.5 · 2⁵² + 1023`: added to an integer-valued `k` with `|k| < 2⁵¹`, it leaves
+/// `k + 1023` in the low mantissa bits, which shifted up by 52 is the exponent of `2^k`.
+pub(crate) const EXPONENT_BIAS_SHIFT: f64 = 6_755_399_441_055_744.0 + 1023.0;
+
 /// `WIDTH` f64 values that every operation treats one by one, each exactly as the
 /// scalar operation would.
 ///
@@ -142,11 +155,14 @@ impl Lane for f64 {
     }
     #[inline(always)]
     fn exp2_int(k: f64) -> f64 {
-        crate::wide::exp2_int_bits(k)
+        f64::from_bits((k + EXPONENT_BIAS_SHIFT).to_bits() << 52)
     }
     #[inline(always)]
     fn split_exponent(self) -> (f64, f64) {
-        crate::wide::split_exponent_bits(self)
+        let bits = self.to_bits();
+        let m = f64::from_bits((bits & MANTISSA) | ONE_BITS);
+        let biased = f64::from_bits(TWO_POW_52_BITS | ((bits >> 52) & 0x7FF)) - TWO_POW_52;
+        (m, biased - 1023.0)
     }
 }
 

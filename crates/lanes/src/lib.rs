@@ -2,7 +2,8 @@
 //! f64 in every lane width and on every instruction set.
 //!
 //! - [`Lane`]: what a kernel computes with. `f64` is the lane of width 1 (what
-//!   `pegasus sim step` runs); [`F64s<N>`] holds `N` scenarios, structure of arrays.
+//!   `pegasus sim step` runs); the lanes of AVX2 (4 scenarios) and AVX-512 (8) are
+//!   vector registers, private to this crate, that only [`dispatch`] hands a kernel.
 //! - [`math`]: `sin`, `cos`, `exp`, `ln`, `tanh` and the rest, written once over
 //!   [`Lane`] from IEEE-exact operations only (`+ − × ÷ √`, comparisons, bit
 //!   moves). libm is never called, so results do not depend on the machine's libm,
@@ -14,14 +15,21 @@
 //! instruction set (SSE2, AVX2 and AVX-512 round `+ − × ÷ √` the same way), and Rust
 //! never contracts `a·b + c` into a fused multiply-add. Each lane runs the same
 //! operations in the same order as the scalar code, so only the speed changes.
+//!
+//! Why explicit vector types, not arrays the compiler vectorizes: each operation on
+//! an array is a loop, and an inlined kernel held thousands of them; LLVM's loop
+//! passes are quadratic in such a function and took minutes per kernel. An
+//! intrinsic is one instruction, with no loop to rotate or unroll.
 
 #![deny(missing_docs)]
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 mod isa;
 mod lane;
 pub mod math;
-mod wide;
 
 pub use isa::{Isa, LaneKernel, dispatch};
 pub use lane::{Lane, Mask};
-pub use wide::{F64s, M64s};

@@ -274,7 +274,7 @@ mod tests {
     use rand_core::{Rng, SeedableRng};
 
     use super::*;
-    use crate::F64s;
+    use crate::{Isa, LaneKernel, dispatch};
 
     /// Ulps between two finite f64s of one sign (or both zero).
     fn ulps(a: f64, b: f64) -> u64 {
@@ -292,37 +292,46 @@ mod tests {
         low + (high - low) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
     }
 
-    /// The worst ulp distance of `ours` from `std` over `inputs`, and that ours is the
-    /// same bits in lanes of 4 and 8 as in scalar.
-    fn worst_ulps(
-        inputs: &[f64],
-        ours: impl Fn(f64) -> f64,
-        ours4: impl Fn(F64s<4>) -> F64s<4>,
-        ours8: impl Fn(F64s<8>) -> F64s<8>,
-        std: impl Fn(f64) -> f64,
-    ) -> u64 {
-        let mut worst = 0;
-        for chunk in inputs.chunks_exact(8) {
-            let wide8 = ours8(F64s(chunk.try_into().unwrap()));
-            for (half, block) in chunk.chunks_exact(4).enumerate() {
-                let wide4 = ours4(F64s(block.try_into().unwrap()));
-                for (i, &x) in block.iter().enumerate() {
-                    let scalar = ours(x);
-                    assert_eq!(
-                        scalar.to_bits(),
-                        wide4.0[i].to_bits(),
-                        "lanes of 4 at {x:e}"
-                    );
-                    assert_eq!(
-                        scalar.to_bits(),
-                        wide8.0[4 * half + i].to_bits(),
-                        "lanes of 8 at {x:e}"
-                    );
-                    let distance = ulps(scalar, std(x));
-                    assert!(distance <= 4, "{x:e}: ours {scalar:e}, std {:e}", std(x));
-                    worst = worst.max(distance);
+    /// A closure of one function over lanes, for every instruction set: `$f` applied
+    /// to each input, a lane of `isa` at a time.
+    macro_rules! lanes_of {
+        ($f:path) => {{
+            struct Apply<'a>(&'a [f64]);
+            impl LaneKernel for Apply<'_> {
+                type Output = Vec<f64>;
+                #[inline(always)]
+                fn run<L: Lane>(self) -> Vec<f64> {
+                    let mut out = Vec::with_capacity(self.0.len());
+                    for chunk in self.0.chunks_exact(L::WIDTH) {
+                        let y = $f(L::from_fn(|i| chunk[i]));
+                        out.extend((0..L::WIDTH).map(|i| y.get(i)));
+                    }
+                    out
                 }
             }
+            |isa: Isa, inputs: &[f64]| dispatch(isa, Apply(inputs))
+        }};
+    }
+
+    /// The worst ulp distance of ours from `std` over `inputs` (a multiple of 8), and
+    /// that ours is the same bits on every instruction set as in scalar.
+    fn worst_ulps(
+        inputs: &[f64],
+        ours: impl Fn(Isa, &[f64]) -> Vec<f64>,
+        std: impl Fn(f64) -> f64,
+    ) -> u64 {
+        let scalar = ours(Isa::Scalar, inputs);
+        for isa in Isa::available() {
+            let wide = ours(isa, inputs);
+            for ((x, a), b) in inputs.iter().zip(&scalar).zip(&wide) {
+                assert_eq!(a.to_bits(), b.to_bits(), "{isa} at {x:e}");
+            }
+        }
+        let mut worst = 0;
+        for (&x, &value) in inputs.iter().zip(&scalar) {
+            let distance = ulps(value, std(x));
+            assert!(distance <= 4, "{x:e}: ours {value:e}, std {:e}", std(x));
+            worst = worst.max(distance);
         }
         worst
     }
@@ -359,8 +368,8 @@ mod tests {
                 f64::INFINITY,
             ],
         );
-        let sin_worst = worst_ulps(&xs, sin::<f64>, sin::<F64s<4>>, sin::<F64s<8>>, f64::sin);
-        let cos_worst = worst_ulps(&xs, cos::<f64>, cos::<F64s<4>>, cos::<F64s<8>>, f64::cos);
+        let sin_worst = worst_ulps(&xs, lanes_of!(sin), f64::sin);
+        let cos_worst = worst_ulps(&xs, lanes_of!(cos), f64::cos);
         assert!(
             sin_worst <= 1 && cos_worst <= 1,
             "sin {sin_worst}, cos {cos_worst} ulps"
@@ -386,7 +395,7 @@ mod tests {
                 f64::NEG_INFINITY,
             ],
         );
-        let exp_worst = worst_ulps(&xs, exp::<f64>, exp::<F64s<4>>, exp::<F64s<8>>, f64::exp);
+        let exp_worst = worst_ulps(&xs, lanes_of!(exp), f64::exp);
         let ps = inputs(
             3,
             &[(0.0, 1.0), (0.5, 2.0), (0.0, 1e-300), (1.0, 1e300)],
@@ -401,7 +410,7 @@ mod tests {
                 2f64.powi(-54),
             ],
         );
-        let ln_worst = worst_ulps(&ps, ln::<f64>, ln::<F64s<4>>, ln::<F64s<8>>, f64::ln);
+        let ln_worst = worst_ulps(&ps, lanes_of!(ln), f64::ln);
         assert!(
             exp_worst <= 1 && ln_worst <= 1,
             "exp {exp_worst}, ln {ln_worst} ulps"
@@ -415,13 +424,7 @@ mod tests {
             &[(-1e-3, 1e-3), (-1.0, 1.0), (-25.0, 25.0)],
             &[0.0, 1e-300, 22.5, f64::NAN],
         );
-        let worst = worst_ulps(
-            &xs,
-            tanh::<f64>,
-            tanh::<F64s<4>>,
-            tanh::<F64s<8>>,
-            f64::tanh,
-        );
+        let worst = worst_ulps(&xs, lanes_of!(tanh), f64::tanh);
         assert!(worst <= 3, "tanh {worst} ulps");
     }
 
@@ -433,15 +436,12 @@ mod tests {
             &[(-10.0, 10.0), (-1e3, 1e3), (-1e7, 1e7)],
             &[0.0, two_pi, -two_pi, -1e-20, 1e-20, 3.0 * two_pi],
         );
-        for &x in &xs {
-            let ours = rem_euclid(x, two_pi);
-            let std = x.rem_euclid(two_pi);
-            // An exact multiple of y gives +0 where fmod keeps the sign: −0.
-            assert!(ours == std, "{x:e}: ours {ours:e}, std {std:e}");
-            let wide = rem_euclid(F64s([x, -x, 0.5 * x, 1.0]), two_pi);
-            assert_eq!(wide.0[0].to_bits(), ours.to_bits());
-            assert_eq!(wide.0[1].to_bits(), rem_euclid(-x, two_pi).to_bits());
+        fn rem_two_pi<L: Lane>(x: L) -> L {
+            rem_euclid(x, 2.0 * std::f64::consts::PI)
         }
+        // An exact multiple of y gives +0 where fmod keeps the sign: −0 (0 ulps apart).
+        let worst = worst_ulps(&xs, lanes_of!(rem_two_pi), |x| x.rem_euclid(two_pi));
+        assert_eq!(worst, 0, "rem_euclid is exact");
     }
 
     #[test]
