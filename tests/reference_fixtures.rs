@@ -1,12 +1,12 @@
 //! `pegasus sim step` replays transitions recorded from transcriptions of the two
-//! flagship simulators' reference code (issue 17): `helicopter-hover` from RL-Library's
+//! flagship simulators' reference code: `helicopter-hover` from RL-Library's
 //! Java port of the 2008 RL-Competition code (`HelicopterState.java`, `Helicopter.java`),
 //! `bicycle` from RLLib's `RandlovBike.h`, a port of Randløv's `bike.c`. Each file's
 //! first line says how it was recorded and what its fields are; the noise is off.
 //!
-//! The bicycle replays bit for bit (worst relative error 0). The helicopter's `sin` and
-//! `cos` are now pegasus-lanes' own (the same bits on every machine and in every lane
-//! width), within 1 ulp of the libm the transcription was recorded with, so it
+//! Both simulators' elementary functions (`sin`, `cos`, `tan`, `atan`, `asin`,
+//! `atan2`) are pegasus-lanes' own (the same bits on every machine and in every lane
+//! width), within 1 ulp of the libm the transcriptions were recorded with, so each
 //! replays within the worst relative error measured on its fixture. Either way a
 //! change that moves one bit of these dynamics shows here. The old body-frame crash
 //! test failed 20 of the helicopter's 300 verdicts; the old RLPy-style heading put
@@ -120,6 +120,8 @@ fn the_bicycle_replays_randlovs_bike_c() {
     // 200 transitions; the reward constants differ between ports, so only the next
     // state and the verdict are compared. 75 of them move the back tyre to close the
     // frame's length.
-    let (worst, _) = replay("bicycle", "reference/bicycle_randlov.jsonl", false, 0.0);
-    assert_eq!(worst, 0.0);
+    let (worst, _) = replay("bicycle", "reference/bicycle_randlov.jsonl", false, 2.1e-16);
+    // Measured: 2.06e-16, one ulp of a heading, from our atan, asin, atan2 and tan
+    // against the libm the transcription was recorded with.
+    assert!(worst <= 2.1e-16, "worst {worst:e}");
 }

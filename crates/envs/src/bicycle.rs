@@ -79,7 +79,11 @@
 
 use std::f64::consts::PI;
 
-use pegasus_core::{ActionSpace, Draws, InputError, Simulator, Transition, validate_state_numbers};
+use pegasus_core::{
+    ActionSpace, Draws, InputError, LaneSimulator, LaneTransition, Simulator, Transition,
+    validate_state_numbers,
+};
+use pegasus_lanes::{Lane, math};
 use serde::Deserialize;
 
 /// Settable parameters (`--env-config`).
@@ -126,7 +130,7 @@ const M_C: f64 = 15.0; // kg, bicycle
 const M_D: f64 = 1.7; // kg, a tyre
 const M_P: f64 = 60.0; // kg, rider
 const R: f64 = 0.34; // m, tyre radius
-const L: f64 = 1.11; // m, distance between the tyres' contacts
+const WHEELBASE: f64 = 1.11; // m, distance between the tyres' contacts (l)
 const MAX_HANDLEBAR: f64 = 1.3963; // rad, the reference's rounding of 80°
 const FALLEN: f64 = PI / 15.0; // rad, 12°
 const MAX_TORQUE: f64 = 2.0; // N·m
@@ -153,61 +157,58 @@ impl Bicycle {
         Ok(Bicycle { config })
     }
 
-    /// The goal's centre: `goal_distance` north of the start.
-    fn goal(&self) -> (f64, f64) {
-        (0.0, self.config.goal_distance)
-    }
-
-    /// The angle from heading `ψ` at the front tyre to the goal, in `[−π, π]`.
-    fn angle_to_goal(&self, state: &[f64]) -> f64 {
-        let (xf, yf) = front_tyre(state);
-        let (gx, gy) = self.goal();
+    /// The angle from heading `ψ` at the front tyre `(xf, yf)` to the goal, in `[−π, π]`.
+    #[inline(always)]
+    fn angle_to_goal<L: Lane>(&self, (xf, yf): (L, L), psi: L) -> L {
+        let (gx, gy) = (0.0, self.config.goal_distance);
         // Directions are anticlockwise from north: north is (0, 1), west is (−1, 0).
-        let bearing = (-(gx - xf)).atan2(gy - yf);
-        wrap(bearing - state[6])
+        let bearing = math::atan2(-(L::splat(gx) - xf), L::splat(gy) - yf);
+        wrap(bearing - psi)
     }
 }
 
-fn wrap(angle: f64) -> f64 {
-    (angle + PI).rem_euclid(2.0 * PI) - PI
+#[inline(always)]
+fn wrap<L: Lane>(angle: L) -> L {
+    math::rem_euclid(angle + PI, 2.0 * PI) - PI
 }
 
 /// The sign of `x`, 0 at 0 (unlike `f64::signum`), as RLLib's `Signum`: a bicycle
 /// heading due north turns neither tyre's path by it.
-fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+#[inline(always)]
+fn sign<L: Lane>(x: L) -> L {
+    let zero = L::splat(0.0);
+    L::select(
+        x.gt(zero),
+        L::splat(1.0),
+        L::select(x.lt(zero), L::splat(-1.0), zero),
+    )
 }
 
 /// Half the angle a tyre's path turns through while it rolls `roll` on a circle of
 /// radius `radius`: `asin(roll/2r)`, or π/2 where that has no arcsine (the reference's
 /// guard; with `r_f ≥ l` and |θ| ≤ 1.3963 no state of an episode reaches it).
-fn half_arc(roll: f64, radius: f64) -> f64 {
-    let x = roll / (2.0 * radius);
-    if x > 1.0 { PI / 2.0 } else { x.asin() }
+#[inline(always)]
+fn half_arc<L: Lane>(roll: f64, radius: L) -> L {
+    let x = L::splat(roll) / (radius * 2.0);
+    L::select(x.gt(L::splat(1.0)), L::splat(PI / 2.0), math::asin(x))
 }
 
 /// The heading, anticlockwise from north, of the frame from the back tyre to the front
 /// one `(dx, dy)` away, in (−π, π], by the reference's case analysis (lines 232-241).
-fn frame_heading(dx: f64, dy: f64) -> f64 {
-    if dx == 0.0 && dy < 0.0 {
-        PI
-    } else if dy > 0.0 {
-        (-dx / dy).atan()
-    } else {
-        sign(-dx) * (PI / 2.0) - (dy / -dx).atan()
-    }
+#[inline(always)]
+fn frame_heading<L: Lane>(dx: L, dy: L) -> L {
+    let zero = L::splat(0.0);
+    let ahead = math::atan(-dx / dy);
+    let beside = sign(-dx) * (PI / 2.0) - math::atan(dy / -dx);
+    let heading = L::select(dy.gt(zero), ahead, beside);
+    L::select(dx.eq(zero) & dy.lt(zero), L::splat(PI), heading)
 }
 
-/// The front tyre's contact: `l` ahead of the back one along the heading.
-fn front_tyre(state: &[f64]) -> (f64, f64) {
-    let psi = state[6];
-    (state[4] - L * psi.sin(), state[5] + L * psi.cos())
+/// The front tyre's contact: `l` ahead of the back one `(x_b, y_b)` along the heading.
+#[inline(always)]
+fn front_tyre<L: Lane>(x_b: L, y_b: L, psi: L) -> (L, L) {
+    let (sin, cos) = math::sin_cos(psi);
+    (x_b - sin * WHEELBASE, y_b + cos * WHEELBASE)
 }
 
 impl Simulator for Bicycle {
@@ -249,8 +250,7 @@ impl Simulator for Bicycle {
     }
 
     fn observe(&self, state: &[f64], observation: &mut [f64]) {
-        observation[..4].copy_from_slice(&state[..4]);
-        observation[4] = self.angle_to_goal(state);
+        self.observe_lanes(state, observation);
     }
 
     /// States a ride can reach: a heading in (−π, π], the handlebar within its clip,
@@ -282,11 +282,26 @@ impl Simulator for Bicycle {
     }
 
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
-        let [omega, omega_dot, theta, theta_dot, x_b, y_b, psi, ridden] =
-            <[f64; 8]>::try_from(&*state).expect("state of 8");
-        let torque = action[0].clamp(-MAX_TORQUE, MAX_TORQUE);
-        let displacement = action[1].clamp(-MAX_DISPLACEMENT, MAX_DISPLACEMENT);
-        let w = self.config.displacement_noise * (2.0 * noise[0] - 1.0);
+        self.step_lanes(state, action, noise).into()
+    }
+}
+
+impl LaneSimulator for Bicycle {
+    #[inline(always)]
+    fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {
+        observation[..4].copy_from_slice(&state[..4]);
+        let front = front_tyre(state[4], state[5], state[6]);
+        observation[4] = self.angle_to_goal(front, state[6]);
+    }
+
+    #[inline(always)]
+    fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
+        let [omega, omega_dot, theta, theta_dot, x_b, y_b, psi, ridden] = [
+            state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7],
+        ];
+        let torque = action[0].clamp(L::splat(-MAX_TORQUE), L::splat(MAX_TORQUE));
+        let displacement = action[1].clamp(L::splat(-MAX_DISPLACEMENT), L::splat(MAX_DISPLACEMENT));
+        let w = (noise[0] * 2.0 - 1.0) * self.config.displacement_noise;
 
         let m = M_C + M_P;
         let i_bc = 13.0 / 3.0 * M_C * H * H + M_P * (H + D_CM) * (H + D_CM);
@@ -294,58 +309,63 @@ impl Simulator for Bicycle {
         let i_dv = 1.5 * M_D * R * R;
         let i_dl = 0.5 * M_D * R * R;
         let sigma_dot = SPEED / R;
+        let one = L::splat(1.0);
 
         // The radii of the front tyre's, the back tyre's and the centre of mass's paths
         // at the starting θ; all infinite when riding straight, their inverses 0.
-        let r_f = L / theta.sin().abs();
-        let r_b = L / theta.tan().abs();
-        let r_cm = ((L - C) * (L - C) + L * L / (theta.tan() * theta.tan())).sqrt();
-        let phi = omega + ((displacement + w) / H).atan();
-        let omega_dot_dot = (H * m * G * phi.sin()
-            - phi.cos()
-                * (i_dc * sigma_dot * theta_dot
-                    + sign(theta)
-                        * SPEED
-                        * SPEED
-                        * (M_D * R * (1.0 / r_f + 1.0 / r_b) + m * H / r_cm)))
+        let tan_theta = math::tan(theta);
+        let r_f = L::splat(WHEELBASE) / math::sin(theta).abs();
+        let r_b = L::splat(WHEELBASE) / tan_theta.abs();
+        let r_cm = (L::splat((WHEELBASE - C) * (WHEELBASE - C))
+            + L::splat(WHEELBASE * WHEELBASE) / (tan_theta * tan_theta))
+            .sqrt();
+        let phi = omega + math::atan((displacement + w) / H);
+        let (sin_phi, cos_phi) = math::sin_cos(phi);
+        let curvature = (one / r_f + one / r_b) * (M_D * R) + L::splat(m * H) / r_cm;
+        let omega_dot_dot = (sin_phi * (H * m * G)
+            - cos_phi * (theta_dot * (i_dc * sigma_dot) + sign(theta) * SPEED * SPEED * curvature))
             / i_bc;
-        let theta_dot_dot = (torque - i_dv * omega_dot * sigma_dot) / i_dl;
+        let theta_dot_dot = (torque - omega_dot * i_dv * sigma_dot) / i_dl;
 
         let omega_dot = omega_dot + omega_dot_dot * DT;
         let omega = omega + omega_dot * DT;
         let theta_dot = theta_dot + theta_dot_dot * DT;
-        let theta = (theta + theta_dot * DT).clamp(-MAX_HANDLEBAR, MAX_HANDLEBAR);
+        let theta =
+            (theta + theta_dot * DT).clamp(L::splat(-MAX_HANDLEBAR), L::splat(MAX_HANDLEBAR));
 
         let roll = SPEED * DT; // m per step, each tyre
-        let (x_f, y_f) = front_tyre(state);
+        let (x_f, y_f) = front_tyre(x_b, y_b, psi);
         let heading = psi + theta + sign(psi + theta) * half_arc(roll, r_f);
-        let (x_f, y_f) = (x_f + roll * -heading.sin(), y_f + roll * heading.cos());
+        let (sin, cos) = math::sin_cos(heading);
+        let (x_f, y_f) = (x_f + -sin * roll, y_f + cos * roll);
         let heading = psi + sign(psi) * half_arc(roll, r_b);
-        let (mut x_b, mut y_b) = (x_b + roll * -heading.sin(), y_b + roll * heading.cos());
+        let (sin, cos) = math::sin_cos(heading);
+        let (x_b, y_b) = (x_b + -sin * roll, y_b + cos * roll);
         let length = ((x_f - x_b) * (x_f - x_b) + (y_f - y_b) * (y_f - y_b)).sqrt();
-        if (length - L).abs() > LENGTH_SLACK {
-            x_b += (x_b - x_f) * (L - length) / length;
-            y_b += (y_b - y_f) * (L - length) / length;
-        }
+        let drifted = (length - WHEELBASE).abs().gt(L::splat(LENGTH_SLACK));
+        let shortfall = L::splat(WHEELBASE) - length;
+        let x_b = L::select(drifted, x_b + (x_b - x_f) * shortfall / length, x_b);
+        let y_b = L::select(drifted, y_b + (y_b - y_f) * shortfall / length, y_b);
         let psi = frame_heading(x_f - x_b, y_f - y_b);
         let ridden = ridden + 1.0;
         state.copy_from_slice(&[omega, omega_dot, theta, theta_dot, x_b, y_b, psi, ridden]);
 
-        let (xf, yf) = front_tyre(state);
-        let (gx, gy) = self.goal();
-        let at_goal = ((xf - gx).powi(2) + (yf - gy).powi(2)).sqrt() <= self.config.goal_radius;
-        let fallen = omega.is_nan() || omega.abs() > FALLEN;
-        let reward = if fallen {
-            -1.0
-        } else if at_goal {
-            0.01 + 4.0 * SHAPING * (EPISODE_STEPS as f64 - ridden).max(0.0)
-        } else {
-            let psi_g = self.angle_to_goal(state);
-            (4.0 - psi_g * psi_g) * SHAPING
-        };
-        Transition {
+        let (xf, yf) = front_tyre(x_b, y_b, psi);
+        let (gx, gy) = (0.0, self.config.goal_distance);
+        let (east, north) = (xf - gx, yf - gy);
+        let distance = (east * east + north * north).sqrt();
+        let at_goal = distance.le(L::splat(self.config.goal_radius));
+        let fallen = !omega.eq(omega) | omega.abs().gt(L::splat(FALLEN));
+        let zero = L::splat(0.0);
+        let steps_left = L::splat(EPISODE_STEPS as f64) - ridden;
+        let steps_left = L::select(steps_left.gt(zero), steps_left, zero);
+        let arrival = steps_left * (4.0 * SHAPING) + 0.01;
+        let psi_g = self.angle_to_goal((xf, yf), psi);
+        let riding = (L::splat(4.0) - psi_g * psi_g) * SHAPING;
+        let reward = L::select(fallen, -one, L::select(at_goal, arrival, riding));
+        LaneTransition {
             reward,
-            terminated: fallen || at_goal,
+            terminated: fallen | at_goal,
         }
     }
 }
@@ -426,7 +446,7 @@ mod tests {
         // θ = 1.204, where ψ̇ = v tan θ / l would turn it by 0.065.
         let turned = turn(0.1, 1.204);
         assert!((turned - 0.02302).abs() < 1e-5, "{turned}");
-        assert!((SPEED * DT * 1.204f64.tan() / L - 0.065).abs() < 1e-3);
+        assert!((SPEED * DT * 1.204f64.tan() / WHEELBASE - 0.065).abs() < 1e-3);
         // The arcsine terms take the signs of ψ + θ and of ψ, as in bike.c: heading
         // east of north or west of it turns a left-steered bicycle by different amounts.
         assert!((turn(-0.1, 1.204) - 0.02468).abs() < 1e-5);

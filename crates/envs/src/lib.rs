@@ -217,7 +217,7 @@ pub fn build(
         "acrobot" => Arc::new(InLanes(Acrobot::new(parse(env, config)?).map_err(bad)?)),
         "lqg" => Arc::new(InLanes(lqg(config)?)),
         "helicopter-hover" => Arc::new(InLanes(Helicopter::new(parse(env, config)?).map_err(bad)?)),
-        "bicycle" => Arc::new(Bicycle::new(parse(env, config)?).map_err(bad)?),
+        "bicycle" => Arc::new(InLanes(Bicycle::new(parse(env, config)?).map_err(bad)?)),
         _ => unreachable!("every registry entry is built above"),
     })
 }

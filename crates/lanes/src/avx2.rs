@@ -144,6 +144,19 @@ impl Lane for F64x4 {
     fn round_to_f32(self) -> F64x4 {
         F64x4(avx2!(_mm256_cvtps_pd(_mm256_cvtpd_ps(self.0))))
     }
+    #[inline(always)]
+    fn and_bits(self, mask: u64) -> F64x4 {
+        F64x4::from_bits(avx2!(_mm256_and_si256(
+            self.bits(),
+            F64x4::splat_bits(mask)
+        )))
+    }
+    #[inline(always)]
+    fn is_sign_negative(self) -> M64x4 {
+        // 0 > bits as signed integers: the sign bit.
+        let negative = avx2!(_mm256_cmpgt_epi64(_mm256_setzero_si256(), self.bits()));
+        M64x4(avx2!(_mm256_castsi256_pd(negative)))
+    }
     compare!(lt, _CMP_LT_OQ);
     compare!(le, _CMP_LE_OQ);
     compare!(gt, _CMP_GT_OQ);

@@ -144,6 +144,21 @@ impl Lane for F64x8 {
     fn round_to_f32(self) -> F64x8 {
         F64x8(avx512!(_mm512_cvtps_pd(_mm512_cvtpd_ps(self.0))))
     }
+    #[inline(always)]
+    fn and_bits(self, mask: u64) -> F64x8 {
+        F64x8::from_bits(avx512!(_mm512_and_si512(
+            self.bits(),
+            F64x8::splat_bits(mask)
+        )))
+    }
+    #[inline(always)]
+    fn is_sign_negative(self) -> M8 {
+        // bits < 0 as signed integers: the sign bit.
+        M8(avx512!(_mm512_cmplt_epi64_mask(
+            self.bits(),
+            _mm512_setzero_si512()
+        )))
+    }
     compare!(lt, _CMP_LT_OQ);
     compare!(le, _CMP_LE_OQ);
     compare!(gt, _CMP_GT_OQ);

@@ -200,6 +200,7 @@ mod tests {
                     x.gt(y),
                     x.ge(y),
                     eq,
+                    x.is_sign_negative(),
                     lt & eq,
                     lt | eq,
                     !lt,
@@ -209,6 +210,8 @@ mod tests {
                     L::Mask::from_fn(|i| xs[i] > 0.0),
                 ];
                 let values = [
+                    // First: the one value that differs between widths.
+                    L::splat(xs[0]),
                     x + y,
                     x - y,
                     x * y,
@@ -221,12 +224,13 @@ mod tests {
                     x.sqrt(),
                     x.abs(),
                     x.round_to_f32(),
+                    x.and_bits(0xFFFF_FFFF_0000_0000),
+                    y.and_bits(0x8000_0000_FFFF_FFFF),
                     L::select(lt, x, y),
                     x.clamp(L::splat(-1.0), L::splat(1.0)),
                     L::exp2_int(integer),
                     m,
                     e,
-                    L::splat(xs[0]),
                 ];
                 for i in 0..L::WIDTH {
                     let mut row: Vec<u64> = values.iter().map(|v| v.get(i).to_bits()).collect();
@@ -262,15 +266,15 @@ mod tests {
         let scalar = dispatch(Isa::Scalar, Battery(&xs, &ys));
         assert!(scalar.set_changes_one_lane);
         assert_eq!(
-            scalar.lanes[7][4],
+            scalar.lanes[7][5],
             f64::NAN.to_bits() ^ (1 << 63),
             "-NaN flips the sign"
         );
         for isa in Isa::available() {
             let wide = dispatch(isa, Battery(&xs, &ys));
             assert!(wide.set_changes_one_lane, "{isa}: set");
-            // splat(xs[0]) is the block's first input: the one row that differs.
-            let splat = 17;
+            // splat(xs[0]) is the block's first input: the one value that differs.
+            let splat = 0;
             for (i, (a, b)) in scalar.lanes.iter().zip(&wide.lanes).enumerate() {
                 let first = i - i % isa.width();
                 assert_eq!(b[splat], xs[first].to_bits(), "{isa}: splat at {i}");

@@ -55,6 +55,11 @@ pub trait Lane:
     fn abs(self) -> Self;
     /// Rounded to the nearest f32 and back: what float32 arithmetic stores.
     fn round_to_f32(self) -> Self;
+    /// The bits of `self` and-ed with `mask` (fdlibm's `SET_LOW_WORD(x, 0)` is
+    /// `and_bits(0xFFFF_FFFF_0000_0000)`).
+    fn and_bits(self, mask: u64) -> Self;
+    /// Whether the sign bit is set: true for −0.0 too, unlike `lt(0)`.
+    fn is_sign_negative(self) -> Self::Mask;
 
     /// `self < other`, lane by lane (false where either is NaN).
     fn lt(self, other: Self) -> Self::Mask;
@@ -128,6 +133,14 @@ impl Lane for f64 {
     #[inline(always)]
     fn round_to_f32(self) -> f64 {
         f64::from(self as f32)
+    }
+    #[inline(always)]
+    fn and_bits(self, mask: u64) -> f64 {
+        f64::from_bits(self.to_bits() & mask)
+    }
+    #[inline(always)]
+    fn is_sign_negative(self) -> bool {
+        f64::is_sign_negative(self)
     }
     #[inline(always)]
     fn lt(self, other: f64) -> bool {

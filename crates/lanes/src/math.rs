@@ -44,30 +44,14 @@ pub fn trunc<L: Lane>(x: L) -> L {
 /// reduction loses digits; NaN and ±∞ give NaN).
 #[inline(always)]
 pub fn sin_cos<L: Lane>(x: L) -> (L, L) {
-    // π/2 in pieces of 33 bits (`PIO2_1`, `PIO2_2`, `PIO2_3`) and the tail after
-    // them (`PIO2_3T`): `n · PIO2_k` is exact for `|n| < 2²⁰`.
-    const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
-    const PIO2_1: f64 = 1.57079632673412561417e+00;
-    const PIO2_2: f64 = 6.07710050630396597660e-11;
-    const PIO2_3: f64 = 2.02226624871116645580e-21;
-    const PIO2_3T: f64 = 8.47842766036889956997e-32;
-
-    let n = round(x * L::splat(INV_PIO2));
     let zero = L::splat(0.0);
+    let n = quadrant(x);
     if n.eq(zero).all() {
-        // Every lane within π/4: the reduction below would give (x, 0) exactly.
+        // Every lane within π/4: the reduction would give (x, 0) exactly.
         let (s, c) = (kernel_sin(x, zero), kernel_cos(x, zero));
         return (L::select(x.eq(zero), x, s), c);
     }
-    // r = x − n·π/2 as the pair (y0, y1): the first product cancels exactly, the
-    // others are subtracted with their rounding errors kept (two-sums).
-    let r = x - n * L::splat(PIO2_1);
-    let (r, e2) = two_sum(r, -(n * L::splat(PIO2_2)));
-    let (r, e3) = two_sum(r, -(n * L::splat(PIO2_3)));
-    let tail = (e2 + e3) - n * L::splat(PIO2_3T);
-    let y0 = r + tail;
-    let y1 = tail - (y0 - r);
-
+    let (y0, y1) = reduce_half_pi(x, n);
     let s = kernel_sin(y0, y1);
     let c = kernel_cos(y0, y1);
     // The quadrant n mod 4 picks and signs the two kernels.
@@ -140,6 +124,293 @@ fn kernel_cos<L: Lane>(x: L, y: L) -> L {
     let hz = L::splat(0.5) * z;
     let w = one - hz;
     w + (((one - w) - hz) + (z * r - x * y))
+}
+
+/// The multiple of π/2 nearest `x`.
+#[inline(always)]
+fn quadrant<L: Lane>(x: L) -> L {
+    round(x * L::splat(std::f64::consts::FRAC_2_PI))
+}
+
+/// `x − n·π/2` as a pair `(y0, y1)` exact to about 2⁻¹⁰⁶, for `n` from [`quadrant`].
+#[inline(always)]
+fn reduce_half_pi<L: Lane>(x: L, n: L) -> (L, L) {
+    // π/2 in pieces of 33 bits (`PIO2_1`, `PIO2_2`, `PIO2_3`) and the tail after
+    // them (`PIO2_3T`): `n · PIO2_k` is exact for `|n| < 2²⁰`.
+    const PIO2_1: f64 = 1.57079632673412561417e+00;
+    const PIO2_2: f64 = 6.07710050630396597660e-11;
+    const PIO2_3: f64 = 2.02226624871116645580e-21;
+    const PIO2_3T: f64 = 8.47842766036889956997e-32;
+
+    // The first product cancels exactly, the others are subtracted with their
+    // rounding errors kept (two-sums).
+    let r = x - n * L::splat(PIO2_1);
+    let (r, e2) = two_sum(r, -(n * L::splat(PIO2_2)));
+    let (r, e3) = two_sum(r, -(n * L::splat(PIO2_3)));
+    let tail = (e2 + e3) - n * L::splat(PIO2_3T);
+    let y0 = r + tail;
+    let y1 = tail - (y0 - r);
+    (y0, y1)
+}
+
+/// `tan x`, within 1 ulp for `|x| < 2²⁰·π/2` (NaN and ±∞ give NaN): fdlibm's
+/// `__kernel_tan` on the reduced argument, `−1/tan` in odd quadrants.
+#[inline(always)]
+pub fn tan<L: Lane>(x: L) -> L {
+    let zero = L::splat(0.0);
+    let n = quadrant(x);
+    let (y0, y1) = reduce_half_pi(x, n);
+    // n = 0: the reduction gives (x, 0) exactly; keep x's own sign of zero.
+    let (y0, y1) = (
+        L::select(n.eq(zero), x, y0),
+        L::select(n.eq(zero), zero, y1),
+    );
+    let odd = (n - L::splat(2.0) * floor(n * L::splat(0.5))).eq(L::splat(1.0));
+    kernel_tan(y0, y1, odd)
+}
+
+/// tan(x + y) on `|x + y| ≤ π/4`, or `−1/tan(x + y)` in the lanes of `reciprocal`.
+#[inline(always)]
+fn kernel_tan<L: Lane>(x: L, y: L, reciprocal: L::Mask) -> L {
+    const T: [f64; 13] = [
+        3.33333333333334091986e-01,
+        1.33333333333201242699e-01,
+        5.39682539762260521377e-02,
+        2.18694882948595424599e-02,
+        8.86323982359930005737e-03,
+        3.59207910759131235356e-03,
+        1.45620945432529025516e-03,
+        5.88041240820264096874e-04,
+        2.46463134818469906812e-04,
+        7.81794442939557092300e-05,
+        7.14072491382608190305e-05,
+        -1.85586374855275456654e-05,
+        2.59073051863633712884e-05,
+    ];
+    const PIO4: f64 = std::f64::consts::FRAC_PI_4;
+    const PIO4_LO: f64 = 3.06161699786838301793e-17;
+    /// 0.6744, as fdlibm's high word 0x3FE59428 puts it.
+    const FAR: f64 = f64::from_bits(0x3FE5_9428_0000_0000);
+    const HIGH_WORD: u64 = 0xFFFF_FFFF_0000_0000;
+    const TINY: f64 = 3.725290298461914e-9; // 2⁻²⁸
+    let c = |i: usize| T[i];
+    let one = L::splat(1.0);
+
+    // Beyond 0.6744, tan(x) = tan(π/4 − (π/4 − |x|)), from the smaller argument.
+    let negative = x.is_sign_negative();
+    let far = x.abs().ge(L::splat(FAR));
+    let (ax, ay) = (L::select(negative, -x, x), L::select(negative, -y, y));
+    let folded = (L::splat(PIO4) - ax) + (L::splat(PIO4_LO) - ay);
+    let x = L::select(far, folded, x);
+    let y = L::select(far, L::splat(0.0), y);
+
+    let z = x * x;
+    let w = z * z;
+    let r = horner(w, [c(1), c(3), c(5), c(7), c(9), c(11)]);
+    let v = z * horner(w, [c(2), c(4), c(6), c(8), c(10), c(12)]);
+    let s = z * x;
+    let r = y + z * (s * (r + v) + y);
+    let r = r + s * c(0);
+    let w = x + r;
+
+    let iy = L::select(reciprocal, -one, one);
+    let sign = L::select(negative, -one, one);
+    let from_far = sign * (iy - L::splat(2.0) * (x - (w * w / (w + iy) - r)));
+    // −1/(x + r), with the error of w = x + r and of the division corrected.
+    let z = w.and_bits(HIGH_WORD);
+    let v = r - (z - x);
+    let a = -one / w;
+    let t = a.and_bits(HIGH_WORD);
+    let s = one + t * z;
+    let minus_reciprocal = t + a * (s + t * v);
+    let near = L::select(reciprocal, minus_reciprocal, w);
+    // Below 2⁻²⁸, tan x rounds to x (and keeps the sign of a zero).
+    let tiny = x.abs().lt(L::splat(TINY)) & !reciprocal;
+    L::select(far, from_far, L::select(tiny, x, near))
+}
+
+/// `c[0] + x·(c[1] + x·(c[2] + …))`, innermost first: the bits of the nested form.
+#[inline(always)]
+fn horner<L: Lane, const N: usize>(x: L, c: [f64; N]) -> L {
+    let mut value = L::splat(c[N - 1]);
+    for &coefficient in c[..N - 1].iter().rev() {
+        value = value * x + coefficient;
+    }
+    value
+}
+
+/// `−v` in the lanes of `negative`, else `v`.
+#[inline(always)]
+fn signed<L: Lane>(negative: L::Mask, v: f64) -> L {
+    L::select(negative, L::splat(-v), L::splat(v))
+}
+
+/// `values[k]` for the first interval `k` whose mask holds, else `values[3]`.
+#[inline(always)]
+fn pick_interval<L: Lane>(first: L::Mask, second: L::Mask, third: L::Mask, values: [L; 4]) -> L {
+    let rest = L::select(third, values[2], values[3]);
+    L::select(first, values[0], L::select(second, values[1], rest))
+}
+
+/// `atan x`, within 1 ulp; ±π/2 at ±∞, NaN for NaN (fdlibm's `atan`).
+#[inline(always)]
+pub fn atan<L: Lane>(x: L) -> L {
+    const ATAN_HI: [f64; 4] = [
+        4.63647609000806093515e-01,
+        std::f64::consts::FRAC_PI_4,
+        9.82793723247329054082e-01,
+        std::f64::consts::FRAC_PI_2,
+    ];
+    const ATAN_LO: [f64; 4] = [
+        2.26987774529616870924e-17,
+        3.06161699786838301793e-17,
+        1.39033110312309984516e-17,
+        6.12323399573676603587e-17,
+    ];
+    const AT: [f64; 11] = [
+        3.33333333333329318027e-01,
+        -1.99999999998764832476e-01,
+        1.42857142725034663711e-01,
+        -1.11111104054623557880e-01,
+        9.09088713343650656196e-02,
+        -7.69187620504482999495e-02,
+        6.66107313738753120669e-02,
+        -5.83357013379057348645e-02,
+        4.97687799461593236017e-02,
+        -3.65315727442169155270e-02,
+        1.62858201153657823623e-02,
+    ];
+    let c = |i: usize| AT[i];
+    let one = L::splat(1.0);
+    let ax = x.abs();
+    // The interval of |x|, split at 7/16, 11/16, 19/16 and 39/16: in each, atan is
+    // atan(c) plus the atan of a small reduced argument.
+    let small = ax.lt(L::splat(0.4375));
+    let first = ax.lt(L::splat(0.6875));
+    let second = ax.lt(L::splat(1.1875));
+    let third = ax.lt(L::splat(2.4375));
+    let reduced = pick_interval(
+        first,
+        second,
+        third,
+        [
+            (L::splat(2.0) * ax - one) / (L::splat(2.0) + ax),
+            (ax - one) / (ax + one),
+            (ax - L::splat(1.5)) / (one + L::splat(1.5) * ax),
+            -one / ax,
+        ],
+    );
+    let t = L::select(small, x, reduced);
+    let z = t * t;
+    let w = z * z;
+    let s1 = z * horner(w, [c(0), c(2), c(4), c(6), c(8), c(10)]);
+    let s2 = w * horner(w, [c(1), c(3), c(5), c(7), c(9)]);
+    let near = t - t * (s1 + s2);
+    let hi = pick_interval(first, second, third, ATAN_HI.map(L::splat));
+    let lo = pick_interval(first, second, third, ATAN_LO.map(L::splat));
+    let far = hi - ((t * (s1 + s2) - lo) - t);
+    let far = L::select(x.is_sign_negative(), -far, far);
+    // From 2⁶⁶ on, atan x rounds to ±π/2 (and ±∞ gives it too).
+    let huge = ax.ge(L::splat(7.378697629483820646e19));
+    let half_pi = L::splat(ATAN_HI[3] + ATAN_LO[3]);
+    let far = L::select(
+        huge,
+        L::select(x.is_sign_negative(), -half_pi, half_pi),
+        far,
+    );
+    let value = L::select(small, near, far);
+    L::select(x.eq(x), value, x)
+}
+
+/// `asin x`, within 1 ulp on `[−1, 1]`; NaN beyond (fdlibm's `asin`).
+#[inline(always)]
+pub fn asin<L: Lane>(x: L) -> L {
+    const PIO2_HI: f64 = std::f64::consts::FRAC_PI_2;
+    const PIO2_LO: f64 = 6.12323399573676603587e-17;
+    const PIO4_HI: f64 = std::f64::consts::FRAC_PI_4;
+    /// 0.975, as fdlibm's high word 0x3FEF3333 puts it.
+    const STEEP: f64 = f64::from_bits(0x3FEF_3333_0000_0000);
+    let one = L::splat(1.0);
+    let two = L::splat(2.0);
+    // asin(x) = x + x·R(x²) with R = P/Q, on |x| < 1/2 directly and beyond it on
+    // t = (1 − |x|)/2 through asin(x) = π/2 − 2·asin(√t).
+    let ax = x.abs();
+    let near = x + x * asin_ratio(x * x);
+
+    let t = (one - ax) * 0.5;
+    let r = asin_ratio(t);
+    let s = t.sqrt();
+    let steep = L::splat(PIO2_HI) - (two * (s + s * r) - L::splat(PIO2_LO));
+    let w = s.and_bits(0xFFFF_FFFF_0000_0000);
+    let c = (t - w * w) / (s + w);
+    let p = two * s * r - (L::splat(PIO2_LO) - two * c);
+    let q = L::splat(PIO4_HI) - two * w;
+    let middle = L::splat(PIO4_HI) - (p - q);
+    let far = L::select(ax.ge(L::splat(STEEP)), steep, middle);
+    let far = L::select(x.is_sign_negative(), -far, far);
+
+    let value = L::select(ax.lt(L::splat(0.5)), near, far);
+    let at_one = x * PIO2_HI + x * PIO2_LO;
+    let value = L::select(ax.eq(one), at_one, value);
+    L::select(ax.gt(one), L::splat(f64::NAN), value)
+}
+
+/// fdlibm's rational `R(t) = P(t)/Q(t)` for asin, with asin(x) = x + x·R(x²).
+#[inline(always)]
+fn asin_ratio<L: Lane>(t: L) -> L {
+    const PS: [f64; 6] = [
+        1.66666666666666657415e-01,
+        -3.25565818622400915405e-01,
+        2.01212532134862925881e-01,
+        -4.00555345006794114027e-02,
+        7.91534994289814532176e-04,
+        3.47933107596021167570e-05,
+    ];
+    const QS: [f64; 4] = [
+        -2.40339491173441421878e+00,
+        2.02094576023350569471e+00,
+        -6.88283971605453293030e-01,
+        7.70381505559019352791e-02,
+    ];
+    let p = t * horner(t, PS);
+    let q = t * horner(t, QS) + 1.0;
+    p / q
+}
+
+/// `atan2(y, x)`, the angle of the point `(x, y)` in `[−π, π]`, within 1 ulp, with
+/// C99's values for zeros and infinities (fdlibm's `atan2`).
+#[inline(always)]
+pub fn atan2<L: Lane>(y: L, x: L) -> L {
+    const PI: f64 = std::f64::consts::PI;
+    const PI_LO: f64 = 1.2246467991473531772e-16;
+    const PI_O_2: f64 = std::f64::consts::FRAC_PI_2;
+    const PI_O_4: f64 = std::f64::consts::FRAC_PI_4;
+    let pi_lo = L::splat(PI_LO);
+    let (negative_y, negative_x) = (y.is_sign_negative(), x.is_sign_negative());
+    let z = atan((y / x).abs());
+    // The quadrant, from the signs of x and y.
+    let right = L::select(negative_y, -z, z);
+    let left = L::select(
+        negative_y,
+        (z - pi_lo) - L::splat(PI),
+        L::splat(PI) - (z - pi_lo),
+    );
+    let value = L::select(negative_x, left, right);
+
+    let infinity = L::splat(f64::INFINITY);
+    let (x_inf, y_inf) = (x.abs().eq(infinity), y.abs().eq(infinity));
+    let both_inf = L::select(
+        negative_x,
+        signed(negative_y, 3.0 * PI_O_4),
+        signed(negative_y, PI_O_4),
+    );
+    let value = L::select(x_inf & y_inf, both_inf, value);
+    let value = L::select(y_inf & !x_inf, signed(negative_y, PI_O_2), value);
+    let zero = L::splat(0.0);
+    let value = L::select(x.eq(zero), signed(negative_y, PI_O_2), value);
+    let on_axis = L::select(negative_x, signed(negative_y, PI), y);
+    let value = L::select(y.eq(zero), on_axis, value);
+    L::select(x.eq(x) & y.eq(y), value, x + y)
 }
 
 /// `eˣ`, within 1 ulp; `+∞` above 709.78, `0` below −745.13, NaN for NaN.
@@ -426,6 +697,161 @@ mod tests {
         );
         let worst = worst_ulps(&xs, lanes_of!(tanh), f64::tanh);
         assert!(worst <= 3, "tanh {worst} ulps");
+    }
+
+    #[test]
+    fn tan_is_within_one_ulp_of_std() {
+        let xs = inputs(
+            6,
+            &[
+                (-0.8, 0.8),
+                (-1.6, 1.6),
+                (-100.0, 100.0),
+                (-1e5, 1e5),
+                (-1e-9, 1e-9),
+            ],
+            &[
+                0.0,
+                -0.0,
+                0.6744,
+                -0.6745,
+                std::f64::consts::FRAC_PI_4,
+                std::f64::consts::FRAC_PI_2,
+                1.5707963267948963,
+                f64::NAN,
+                f64::INFINITY,
+            ],
+        );
+        let worst = worst_ulps(&xs, lanes_of!(tan), f64::tan);
+        assert!(worst <= 1, "tan {worst} ulps");
+        assert_eq!(tan(-0.0f64).to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn atan_and_asin_are_within_one_ulp_of_std() {
+        let xs = inputs(
+            7,
+            &[
+                (-1.0, 1.0),
+                (-3.0, 3.0),
+                (-100.0, 100.0),
+                (-1e20, 1e20),
+                (-1e-9, 1e-9),
+            ],
+            &[
+                0.0,
+                -0.0,
+                0.4375,
+                0.6875,
+                -1.1875,
+                2.4375,
+                7.378697629483820646e19,
+                1e300,
+                5e-324,
+                f64::NAN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ],
+        );
+        let atan_worst = worst_ulps(&xs, lanes_of!(atan), f64::atan);
+        let ps = inputs(
+            8,
+            &[
+                (-1.0, 1.0),
+                (-0.5, 0.5),
+                (0.97, 1.0),
+                (-1.0, -0.97),
+                (-1e-9, 1e-9),
+            ],
+            &[
+                0.0,
+                -0.0,
+                0.5,
+                -0.5,
+                0.975,
+                f64::from_bits(0x3FEF_3333_0000_0000),
+                1.0,
+                -1.0,
+                1.5,
+                f64::NAN,
+            ],
+        );
+        let asin_worst = worst_ulps(&ps, lanes_of!(asin), f64::asin);
+        assert!(
+            atan_worst <= 1 && asin_worst <= 1,
+            "atan {atan_worst}, asin {asin_worst} ulps"
+        );
+    }
+
+    /// atan2 on every instruction set, each `(y, x)` of `points`.
+    struct Atan2<'a>(&'a [(f64, f64)]);
+
+    impl LaneKernel for Atan2<'_> {
+        type Output = Vec<f64>;
+        #[inline(always)]
+        fn run<L: Lane>(self) -> Vec<f64> {
+            let mut out = Vec::with_capacity(self.0.len());
+            for chunk in self.0.chunks_exact(L::WIDTH) {
+                let y = L::from_fn(|i| chunk[i].0);
+                let x = L::from_fn(|i| chunk[i].1);
+                let angle = atan2(y, x);
+                out.extend((0..L::WIDTH).map(|i| angle.get(i)));
+            }
+            out
+        }
+    }
+
+    #[test]
+    fn atan2_is_within_one_ulp_of_std_and_exact_on_the_axes() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let specials = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            3.5,
+            -1e-300,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut points: Vec<(f64, f64)> = Vec::new();
+        for &y in &specials {
+            for &x in &specials {
+                points.push((y, x));
+            }
+        }
+        for (low, high) in [(-1.0, 1.0), (-100.0, 100.0), (-1e-5, 1e-5), (-1e10, 1e10)] {
+            for _ in 0..40_000 {
+                points.push((uniform(&mut rng, low, high), uniform(&mut rng, low, high)));
+            }
+        }
+        for _ in 0..20_000 {
+            let y = uniform(&mut rng, -1.0, 1.0);
+            points.push((y, uniform(&mut rng, -1.0, 1.0) * 1e-30));
+            points.push((y * 1e-30, uniform(&mut rng, -1.0, 1.0)));
+        }
+        points.resize(points.len().next_multiple_of(8), (0.5, 0.5));
+        let scalar = dispatch(Isa::Scalar, Atan2(&points));
+        for isa in Isa::available() {
+            let wide = dispatch(isa, Atan2(&points));
+            for ((p, a), b) in points.iter().zip(&scalar).zip(&wide) {
+                assert_eq!(a.to_bits(), b.to_bits(), "{isa} at {p:?}");
+            }
+        }
+        let mut worst = 0;
+        for (&(y, x), &ours) in points.iter().zip(&scalar) {
+            let std = y.atan2(x);
+            if !x.is_finite() || !y.is_finite() || x == 0.0 || y == 0.0 {
+                assert!(
+                    ours.to_bits() == std.to_bits() || (ours.is_nan() && std.is_nan()),
+                    "atan2({y:e}, {x:e}): ours {ours:e}, std {std:e}"
+                );
+            }
+            worst = worst.max(ulps(ours, std));
+        }
+        assert!(worst <= 1, "atan2 {worst} ulps");
     }
 
     #[test]
