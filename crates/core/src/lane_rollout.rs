@@ -200,6 +200,15 @@ fn run_block<S: LaneSimulator, L: Lane>(
     let one = L::splat(1.0);
     for t in 0..horizon {
         sim.observe_lanes(&lanes.state, &mut lanes.observation);
+        let mut stale = 0;
+        for (i, noise) in block.iter().enumerate() {
+            if running.get(i) && noise.lacks(t) {
+                stale |= 1 << i;
+            }
+        }
+        if stale != 0 {
+            ScenarioNoise::fill_together(block, stale, t);
+        }
         for (i, noise) in block.iter_mut().enumerate() {
             if running.get(i) {
                 let (env, policy_tape) = noise.tapes();

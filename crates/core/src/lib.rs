@@ -56,6 +56,7 @@
 
 #![deny(missing_docs)]
 
+mod chacha;
 mod evaluation;
 mod foreign;
 mod lane_rollout;

@@ -15,7 +15,8 @@
 //! On the environment channel the first `R` numbers are the reset draws (uniforms,
 //! then normals), and step `t` uses numbers `R + t·P .. R + (t+1)·P` (its `P` uniforms
 //! first, then its normals). The policy channel has no reset draws; step `t` uses
-//! numbers `t·Q .. (t+1)·Q`. Number `k` of a stream sits at ChaCha word `2k`.
+//! numbers `t·Q .. (t+1)·Q`. Number `k` of a stream is ChaCha8 words `2k` and
+//! `2k + 1` ([`crate::chacha`], which draws the blocks of many streams together).
 //!
 //! Stream ids: bit 63 is the split (0 training, 1 held-out), bit 62 the channel
 //! (0 environment, 1 policy), bits 0–61 the scenario index. Training and held-out
@@ -24,12 +25,11 @@
 use std::fmt;
 use std::ops::Range;
 
-use rand_chacha::ChaCha8Rng;
-use rand_core::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use pegasus_lanes::{Isa, Lane, LaneKernel};
 
+use crate::chacha::{Blocks, Stream};
 use crate::normal::{quantile, standard_normal_quantile};
 
 /// Which family of scenarios a set belongs to.
@@ -194,12 +194,11 @@ impl ScenarioSet {
         }
     }
 
-    /// The generator of one stream, positioned at its first number.
-    fn stream(&self, index: usize, channel: Channel) -> ChaCha8Rng {
+    /// One stream, positioned at its first number.
+    fn stream(&self, index: usize, channel: Channel) -> Stream {
         let mut key = [0u8; 32];
         key[..8].copy_from_slice(&self.seed.to_le_bytes());
         key[8..].copy_from_slice(b"pegasus-scenario-stream!");
-        let mut rng = ChaCha8Rng::from_seed(key);
         let split_bit = match self.split {
             Split::Training => 0,
             Split::Heldout => 1u64 << 63,
@@ -209,8 +208,7 @@ impl ScenarioSet {
             Channel::Policy => 1u64 << 62,
         };
         debug_assert!((index as u64) < 1 << 62, "scenario index out of range");
-        rng.set_stream(split_bit | channel_bit | index as u64);
-        rng
+        Stream::new(&key, split_bit | channel_bit | index as u64)
     }
 
     /// The seed of scenario `index` for a simulator with a generator of its own (a
@@ -223,9 +221,7 @@ impl ScenarioSet {
     /// Number `k` of a stream by random access, as a uniform or normal draw. This is
     /// the definition the sequential [`NoiseTape`] must agree with.
     pub fn draw_at(&self, index: usize, channel: Channel, k: u64, is_normal: bool) -> f64 {
-        let mut rng = self.stream(index, channel);
-        rng.set_word_pos(2 * u128::from(k));
-        let x = rng.next_u64();
+        let x = self.stream(index, channel).at(k).next_u64();
         if is_normal { normal(x) } else { uniform(x) }
     }
 
@@ -240,12 +236,15 @@ impl ScenarioSet {
         policy_step: Draws,
         horizon: usize,
     ) -> ScenarioNoise {
-        let mut env_rng = self.stream(index, Channel::Environment);
+        let mut env_stream = self.stream(index, Channel::Environment);
+        let mut numbers = vec![0; reset.total()];
+        Blocks::new(Isa::preferred()).draw(&mut [(&mut env_stream, &mut numbers)]);
         let mut reset_values = Vec::with_capacity(reset.total());
-        push_draws(&mut env_rng, reset, &mut reset_values);
+        reset_values.extend(numbers[..reset.uniforms].iter().map(|&x| uniform(x)));
+        reset_values.extend(numbers[reset.uniforms..].iter().map(|&x| normal(x)));
         ScenarioNoise {
             reset: reset_values,
-            env: NoiseTape::new(env_rng, env_step, horizon),
+            env: NoiseTape::new(env_stream, env_step, horizon),
             policy: NoiseTape::new(self.stream(index, Channel::Policy), policy_step, horizon),
         }
     }
@@ -265,21 +264,12 @@ pub fn slices(count: usize, parts: usize) -> Vec<Range<usize>> {
         .collect()
 }
 
-fn push_draws(rng: &mut ChaCha8Rng, draws: Draws, out: &mut Vec<f64>) {
-    for _ in 0..draws.uniforms {
-        out.push(uniform(rng.next_u64()));
-    }
-    for _ in 0..draws.normals {
-        out.push(normal(rng.next_u64()));
-    }
-}
-
 /// One stream's per-step numbers, generated in order and kept, so that all the
 /// candidates of a batch (and, within the memory budget, all later batches) replay
 /// the same numbers without drawing them again.
 #[derive(Clone, Debug)]
 pub struct NoiseTape {
-    rng: ChaCha8Rng,
+    stream: Stream,
     per_step: Draws,
     horizon: usize,
     steps_filled: usize,
@@ -287,9 +277,9 @@ pub struct NoiseTape {
 }
 
 impl NoiseTape {
-    fn new(rng: ChaCha8Rng, per_step: Draws, horizon: usize) -> NoiseTape {
+    fn new(stream: Stream, per_step: Draws, horizon: usize) -> NoiseTape {
         NoiseTape {
-            rng,
+            stream,
             per_step,
             horizon,
             steps_filled: if per_step.total() == 0 { horizon } else { 0 },
@@ -300,36 +290,68 @@ impl NoiseTape {
     /// The numbers of step `t` (`t` below the horizon).
     #[inline(always)]
     pub fn step(&mut self, t: usize) -> &[f64] {
-        if t >= self.steps_filled {
-            self.fill_through(t);
+        if self.lacks(t) {
+            NoiseTape::fill_together(&mut [self], t);
         }
         let width = self.per_step.total();
         &self.values[t * width..(t + 1) * width]
     }
 
-    /// Generates steps up to and including `t`, growing geometrically so a long
-    /// rollout costs few reallocations, but never past the horizon.
+    /// Whether step `t` is still to be generated.
+    #[inline(always)]
+    fn lacks(&self, t: usize) -> bool {
+        t >= self.steps_filled
+    }
+
+    /// Generates, for each tape that lacks it, steps up to and including `t`, growing
+    /// geometrically so a long rollout costs few reallocations, but never past the
+    /// horizon. The ChaCha blocks of all the tapes are drawn together.
     #[cold]
-    fn fill_through(&mut self, t: usize) {
-        assert!(
-            t < self.horizon,
-            "step {t} is past the horizon {}",
-            self.horizon
-        );
-        let target = (t + 1).max(2 * self.steps_filled).max(64).min(self.horizon);
+    fn fill_together(tapes: &mut [&mut NoiseTape], t: usize) {
+        let mut numbers: Vec<Vec<u64>> = Vec::with_capacity(tapes.len());
+        for tape in tapes.iter() {
+            let mut steps = 0;
+            if tape.lacks(t) {
+                assert!(
+                    t < tape.horizon,
+                    "step {t} is past the horizon {}",
+                    tape.horizon
+                );
+                steps = tape.target(t) - tape.steps_filled;
+            }
+            numbers.push(vec![0; steps * tape.per_step.total()]);
+        }
+        let mut requests: Vec<(&mut Stream, &mut [u64])> = tapes
+            .iter_mut()
+            .zip(numbers.iter_mut())
+            .map(|(tape, out)| (&mut tape.stream, out.as_mut_slice()))
+            .collect();
+        Blocks::new(Isa::preferred()).draw(&mut requests);
+        for (tape, numbers) in tapes.iter_mut().zip(&numbers) {
+            if !numbers.is_empty() {
+                tape.append(numbers, tape.target(t));
+            }
+        }
+    }
+
+    /// The steps filled after filling through step `t`.
+    fn target(&self, t: usize) -> usize {
+        (t + 1).max(2 * self.steps_filled).max(64).min(self.horizon)
+    }
+
+    /// Appends the draws of `numbers` (whole steps, in draw order) and marks the
+    /// tape filled through `target`.
+    fn append(&mut self, numbers: &[u64], target: usize) {
         // Exact: the tape's capacity never exceeds the horizon's numbers, which is what
         // the noise budget counts.
-        self.values
-            .reserve_exact((target - self.steps_filled) * self.per_step.total());
+        self.values.reserve_exact(numbers.len());
         let start = self.values.len();
         let Draws { uniforms, normals } = self.per_step;
-        for _ in self.steps_filled..target {
-            for _ in 0..uniforms {
-                self.values.push(uniform(self.rng.next_u64()));
-            }
-            for _ in 0..normals {
-                self.values.push(normal_argument(self.rng.next_u64()));
-            }
+        for step in numbers.chunks_exact(uniforms + normals) {
+            self.values
+                .extend(step[..uniforms].iter().map(|&x| uniform(x)));
+            self.values
+                .extend(step[uniforms..].iter().map(|&x| normal_argument(x)));
         }
         // The normals' quantiles, in lanes: all of the new numbers, or those at the
         // normals' positions of each step.
@@ -377,6 +399,26 @@ impl ScenarioNoise {
     #[inline(always)]
     pub fn tapes(&mut self) -> (&mut NoiseTape, &mut NoiseTape) {
         (&mut self.env, &mut self.policy)
+    }
+
+    /// Whether either tape is still to generate step `t`.
+    #[inline(always)]
+    pub fn lacks(&self, t: usize) -> bool {
+        self.env.lacks(t) || self.policy.lacks(t)
+    }
+
+    /// Generates step `t` of both tapes of the scenarios of `noises` whose bit is set
+    /// in `which` (bit `i` for `noises[i]`), drawing all their blocks together: the
+    /// streams of a lane of scenarios at once.
+    pub fn fill_together(noises: &mut [ScenarioNoise], which: u64, t: usize) {
+        let mut tapes: Vec<&mut NoiseTape> = Vec::with_capacity(2 * noises.len());
+        for (i, noise) in noises.iter_mut().enumerate() {
+            if which & (1 << i) != 0 {
+                tapes.push(&mut noise.env);
+                tapes.push(&mut noise.policy);
+            }
+        }
+        NoiseTape::fill_together(&mut tapes, t);
     }
 
     /// Bytes held by this scenario's numbers.
