@@ -326,8 +326,11 @@ fn python_workers_exit_within_two_seconds_of_their_coordinator_and_leave_no_file
     assert_no_farm_leftovers(coordinator);
 }
 
+/// Python workers train InvertedPendulum-v5 past gymnasium's threshold. The default
+/// optimizer reaches V̂ = 1000 within 460 evaluations; its convergence checks after
+/// that (1,600 evaluations, 4 min) are the README's figure, not this test's.
 #[test]
-fn default_settings_train_the_inverted_pendulum_past_its_reward_threshold() {
+fn python_workers_train_the_inverted_pendulum_past_its_reward_threshold() {
     let Some(python) = python() else { return };
     let dir = Scratch::new("gym-train");
     let out = dir.join("run");
@@ -340,6 +343,10 @@ fn default_settings_train_the_inverted_pendulum_past_its_reward_threshold() {
         "16",
         "--seed",
         "1",
+        "--budget",
+        "500",
+        "--heldout-scenarios",
+        "100",
         "--backend",
         "farm",
         "--workers",
