@@ -148,8 +148,12 @@ struct LaneWorkspace<L> {
 }
 
 impl<L: Lane> LaneWorkspace<L> {
+    /// Inlined into the kernel, so its one lane operation is compiled for the kernel's
+    /// instruction set (an out-of-line intrinsic is a call per operation).
+    #[inline(always)]
     fn new<S: Simulator>(sim: &S, policy: &PolicyClass) -> LaneWorkspace<L> {
-        let zeros = |n: usize| vec![L::splat(0.0); n];
+        let zero = L::splat(0.0);
+        let zeros = |n: usize| vec![zero; n];
         LaneWorkspace {
             state: zeros(sim.state_dim()),
             observation: zeros(sim.observation_dim()),
