@@ -101,23 +101,29 @@ fn main() {
         kept_cache.bytes() as f64 / (1 << 20) as f64
     );
 
-    // The generator alone: standard normals by inversion, one stream number each.
+    // The generator alone, one stream number per draw: standard normals by
+    // inversion, and uniforms (the ChaCha8 stream with only a conversion).
     let draws = 10_000_000;
-    let (normals_per_second, _) = best_rate(|| {
-        let set = ScenarioSet::training(2, 1);
-        let mut noise = set.noise(0, Draws::NONE, Draws::normals(1), Draws::NONE, draws);
-        let (tape, _) = noise.tapes();
-        let mut sum = 0.0;
-        for t in 0..draws {
-            sum += tape.step(t)[0];
-        }
-        black_box(sum);
-        draws as u64
-    });
-    println!(
-        "  scenario normals                {:>7.2} M draws/s",
-        normals_per_second / 1e6
-    );
+    for (name, per_step) in [
+        ("normals ", Draws::normals(1)),
+        ("uniforms", Draws::uniforms(1)),
+    ] {
+        let (per_second, _) = best_rate(|| {
+            let set = ScenarioSet::training(2, 1);
+            let mut noise = set.noise(0, Draws::NONE, per_step, Draws::NONE, draws);
+            let (tape, _) = noise.tapes();
+            let mut sum = 0.0;
+            for t in 0..draws {
+                sum += tape.step(t)[0];
+            }
+            black_box(sum);
+            draws as u64
+        });
+        println!(
+            "  scenario {name}                {:>7.2} M draws/s",
+            per_second / 1e6
+        );
+    }
 
     // The simulator step alone, on a fixed state, with and without a gust.
     let mut state = [0.01, 0.0, 0.02, 0.0];

@@ -6,7 +6,7 @@
 //! output words in order, two little-endian `u32`s to a `u64`. The tests hold these
 //! numbers to `rand_chacha`'s, stream by stream, at any position.
 //!
-//! [`Blocks::fill`] computes up to [`LANES`] blocks in one pass, each lane its own
+//! [`Blocks::draw`] computes up to [`LANES`] blocks in one pass, each lane its own
 //! stream and counter: the blocks of several scenarios' streams, or several blocks of
 //! one. The pass is one loop over the lanes with the rounds written out inside, so
 //! the compiler turns it into vector instructions of the width [`dispatch`] chose;
@@ -66,12 +66,9 @@ pub struct Blocks {
     isa: Isa,
 }
 
-/// Which block each lane computes: its key, stream id and counter.
-struct Inputs {
-    keys: [[u32; 8]; LANES],
-    ids: [u64; LANES],
-    counters: [u64; LANES],
-}
+/// Input words 4–15 of each lane's block (key, counter, stream id), word by word
+/// (`[w - 4][lane]`): the vectorizer loads each word of all the lanes at once.
+struct Inputs([[u32; LANES]; 12]);
 
 impl Blocks {
     /// Passes run with the lanes of `isa`.
@@ -83,46 +80,92 @@ impl Blocks {
     /// advances the stream past them. All the blocks the requests need are computed
     /// together, [`LANES`] at a time, whichever stream they belong to.
     pub fn draw(&self, requests: &mut [(&mut Stream, &mut [u64])]) {
-        // (request, block counter, first number of that block wanted, numbers wanted)
-        let mut work: Vec<(usize, u64, usize, usize)> = Vec::new();
-        for (r, (stream, out)) in requests.iter().enumerate() {
-            let (mut k, mut filled) = (stream.next, 0);
-            while filled < out.len() {
-                let skip = (k % NUMBERS_PER_BLOCK) as usize;
-                let take = (NUMBERS_PER_BLOCK as usize - skip).min(out.len() - filled);
-                work.push((r, k / NUMBERS_PER_BLOCK, skip, take));
-                k += take as u64;
-                filled += take;
-            }
-        }
+        let spans: Vec<(u64, usize)> = requests
+            .iter()
+            .map(|(stream, out)| (stream.next, out.len()))
+            .collect();
+        let mut pieces = spans
+            .iter()
+            .enumerate()
+            .flat_map(|(r, &(next, len))| pieces_of(r, next, len));
         let mut written = vec![0usize; requests.len()];
-        for chunk in work.chunks(LANES) {
-            let mut inputs = Inputs {
-                keys: [[0; 8]; LANES],
-                ids: [0; LANES],
-                counters: [0; LANES],
-            };
-            for (lane, &(r, counter, ..)) in chunk.iter().enumerate() {
-                inputs.keys[lane] = requests[r].0.key;
-                inputs.ids[lane] = requests[r].0.id;
-                inputs.counters[lane] = counter;
+        let mut chunk = [Piece::default(); LANES];
+        loop {
+            let mut count = 0;
+            for (slot, piece) in chunk.iter_mut().zip(pieces.by_ref()) {
+                *slot = piece;
+                count += 1;
+            }
+            if count == 0 {
+                break;
+            }
+            let chunk = &chunk[..count];
+            let mut inputs = Inputs([[0; LANES]; 12]);
+            for (lane, piece) in chunk.iter().enumerate() {
+                let stream = &requests[piece.request].0;
+                let words = stream.key.iter().copied().chain([
+                    piece.counter as u32,
+                    (piece.counter >> 32) as u32,
+                    stream.id as u32,
+                    (stream.id >> 32) as u32,
+                ]);
+                for (row, word) in inputs.0.iter_mut().zip(words) {
+                    row[lane] = word;
+                }
             }
             let words = pegasus_lanes::dispatch(self.isa, Pass(&inputs));
-            for (lane, &(r, _, skip, take)) in chunk.iter().enumerate() {
-                let out = &mut requests[r].1[written[r]..written[r] + take];
-                for (j, slot) in out.iter_mut().enumerate() {
-                    let word = 2 * (skip + j);
-                    let low = u64::from(words[word][lane]);
-                    let high = u64::from(words[word + 1][lane]);
-                    *slot = low | (high << 32);
+            for (lane, piece) in chunk.iter().enumerate() {
+                let r = piece.request;
+                let out = &mut requests[r].1[written[r]..written[r] + piece.take];
+                let number = |k: usize| {
+                    u64::from(words[2 * k][lane]) | (u64::from(words[2 * k + 1][lane]) << 32)
+                };
+                if let Ok(block) = <&mut [u64; 8]>::try_from(&mut *out) {
+                    // A whole block, the common case: a fixed-size copy.
+                    *block = std::array::from_fn(number);
+                } else {
+                    for (j, slot) in out.iter_mut().enumerate() {
+                        *slot = number(piece.skip + j);
+                    }
                 }
-                written[r] += take;
+                written[r] += piece.take;
             }
         }
         for (stream, out) in requests.iter_mut() {
             stream.next += out.len() as u64;
         }
     }
+}
+
+/// The part of one block that one request takes.
+#[derive(Clone, Copy, Default)]
+struct Piece {
+    request: usize,
+    /// The block's counter.
+    counter: u64,
+    /// Its first number wanted, and how many.
+    skip: usize,
+    take: usize,
+}
+
+/// The pieces of blocks that `len` numbers from number `next` on span, in order.
+fn pieces_of(request: usize, next: u64, len: usize) -> impl Iterator<Item = Piece> {
+    let end = next + len as u64;
+    let mut k = next;
+    std::iter::from_fn(move || {
+        (k < end).then(|| {
+            let skip = k % NUMBERS_PER_BLOCK;
+            let take = (NUMBERS_PER_BLOCK - skip).min(end - k);
+            let piece = Piece {
+                request,
+                counter: k / NUMBERS_PER_BLOCK,
+                skip: skip as usize,
+                take: take as usize,
+            };
+            k += take;
+            piece
+        })
+    })
 }
 
 /// One pass: word `w` of lane `i`'s block at `[w][i]`.
@@ -133,30 +176,28 @@ impl LaneKernel for Pass<'_> {
 
     #[inline(always)]
     fn run<L: Lane>(self) -> [[u32; LANES]; 16] {
-        let inputs = self.0;
+        let w = &self.0.0;
         let mut out = [[0u32; LANES]; 16];
         // One loop, over the lanes, for the vectorizer; the rounds are straight-line.
         #[allow(clippy::needless_range_loop)]
         for lane in 0..LANES {
-            let key = &inputs.keys[lane];
-            let (id, counter) = (inputs.ids[lane], inputs.counters[lane]);
             let input = [
                 SIGMA[0],
                 SIGMA[1],
                 SIGMA[2],
                 SIGMA[3],
-                key[0],
-                key[1],
-                key[2],
-                key[3],
-                key[4],
-                key[5],
-                key[6],
-                key[7],
-                counter as u32,
-                (counter >> 32) as u32,
-                id as u32,
-                (id >> 32) as u32,
+                w[0][lane],
+                w[1][lane],
+                w[2][lane],
+                w[3][lane],
+                w[4][lane],
+                w[5][lane],
+                w[6][lane],
+                w[7][lane],
+                w[8][lane],
+                w[9][lane],
+                w[10][lane],
+                w[11][lane],
             ];
             let mut x = input;
             double_round(&mut x);

@@ -134,6 +134,10 @@ impl fmt::Display for ScenarioSet {
     }
 }
 
+/// Numbers per tape drawn before they are converted: 8 KiB, so the raw words are
+/// still in L1 when they become `f64`s.
+const CHUNK_NUMBERS: usize = 1024;
+
 const TWO_POW_MINUS_53: f64 = 1.0 / (1u64 << 53) as f64;
 
 /// A uniform on `[0, 1)` from one stream number.
@@ -308,8 +312,9 @@ impl NoiseTape {
     /// horizon. The ChaCha blocks of all the tapes are drawn together.
     #[cold]
     fn fill_together(tapes: &mut [&mut NoiseTape], t: usize) {
-        let mut numbers: Vec<Vec<u64>> = Vec::with_capacity(tapes.len());
-        for tape in tapes.iter() {
+        // Steps still to generate per tape, drawn a cache-sized chunk at a time.
+        let mut remaining: Vec<usize> = Vec::with_capacity(tapes.len());
+        for tape in tapes.iter_mut() {
             let mut steps = 0;
             if tape.lacks(t) {
                 assert!(
@@ -318,18 +323,34 @@ impl NoiseTape {
                     tape.horizon
                 );
                 steps = tape.target(t) - tape.steps_filled;
+                // Exact: the tape's capacity never exceeds the horizon's numbers,
+                // which is what the noise budget counts.
+                tape.values.reserve_exact(steps * tape.per_step.total());
             }
-            numbers.push(vec![0; steps * tape.per_step.total()]);
+            remaining.push(steps);
         }
-        let mut requests: Vec<(&mut Stream, &mut [u64])> = tapes
-            .iter_mut()
-            .zip(numbers.iter_mut())
-            .map(|(tape, out)| (&mut tape.stream, out.as_mut_slice()))
-            .collect();
-        Blocks::new(Isa::preferred()).draw(&mut requests);
-        for (tape, numbers) in tapes.iter_mut().zip(&numbers) {
-            if !numbers.is_empty() {
-                tape.append(numbers, tape.target(t));
+        let blocks = Blocks::new(Isa::preferred());
+        let mut numbers: Vec<Vec<u64>> = vec![Vec::new(); tapes.len()];
+        while remaining.iter().any(|&steps| steps > 0) {
+            for ((tape, left), out) in tapes.iter().zip(&mut remaining).zip(&mut numbers) {
+                let width = tape.per_step.total();
+                let steps = (*left).min(CHUNK_NUMBERS.div_ceil(width.max(1)));
+                *left -= steps;
+                out.resize(steps * width, 0);
+            }
+            let mut requests: Vec<(&mut Stream, &mut [u64])> = tapes
+                .iter_mut()
+                .zip(numbers.iter_mut())
+                .map(|(tape, out)| (&mut tape.stream, out.as_mut_slice()))
+                .collect();
+            blocks.draw(&mut requests);
+            for (tape, numbers) in tapes.iter_mut().zip(&numbers) {
+                tape.append(numbers);
+            }
+        }
+        for tape in tapes.iter_mut() {
+            if tape.lacks(t) {
+                tape.steps_filled = tape.target(t);
             }
         }
     }
@@ -339,19 +360,22 @@ impl NoiseTape {
         (t + 1).max(2 * self.steps_filled).max(64).min(self.horizon)
     }
 
-    /// Appends the draws of `numbers` (whole steps, in draw order) and marks the
-    /// tape filled through `target`.
-    fn append(&mut self, numbers: &[u64], target: usize) {
-        // Exact: the tape's capacity never exceeds the horizon's numbers, which is what
-        // the noise budget counts.
-        self.values.reserve_exact(numbers.len());
+    /// Appends the draws of `numbers` (whole steps, in draw order).
+    fn append(&mut self, numbers: &[u64]) {
         let start = self.values.len();
         let Draws { uniforms, normals } = self.per_step;
-        for step in numbers.chunks_exact(uniforms + normals) {
+        if normals == 0 {
+            self.values.extend(numbers.iter().map(|&x| uniform(x)));
+        } else if uniforms == 0 {
             self.values
-                .extend(step[..uniforms].iter().map(|&x| uniform(x)));
-            self.values
-                .extend(step[uniforms..].iter().map(|&x| normal_argument(x)));
+                .extend(numbers.iter().map(|&x| normal_argument(x)));
+        } else {
+            for step in numbers.chunks_exact(uniforms + normals) {
+                self.values
+                    .extend(step[..uniforms].iter().map(|&x| uniform(x)));
+                self.values
+                    .extend(step[uniforms..].iter().map(|&x| normal_argument(x)));
+            }
         }
         // The normals' quantiles, in lanes: all of the new numbers, or those at the
         // normals' positions of each step.
@@ -372,7 +396,6 @@ impl NoiseTape {
                 step[uniforms..].copy_from_slice(z);
             }
         }
-        self.steps_filled = target;
     }
 
     /// Bytes held by the generated numbers.

@@ -410,7 +410,10 @@ pub fn atan2<L: Lane>(y: L, x: L) -> L {
     let value = L::select(x.eq(zero), signed(negative_y, PI_O_2), value);
     let on_axis = L::select(negative_x, signed(negative_y, PI), y);
     let value = L::select(y.eq(zero), on_axis, value);
-    L::select(x.eq(x) & y.eq(y), value, x + y)
+    // A NaN argument comes back quieted, x's when both are: `x + y` would leave the
+    // choice to the compiler's operand order.
+    let value = L::select(y.eq(y), value, y + y);
+    L::select(x.eq(x), value, x + x)
 }
 
 /// `eˣ`, within 1 ulp; `+∞` above 709.78, `0` below −745.13, NaN for NaN.
@@ -536,7 +539,11 @@ pub fn rem_euclid<L: Lane>(x: L, y: f64) -> L {
     let t = L::select(!negative & t.ge(ly), t - ly, t);
     let t = L::select(negative & t.gt(zero), t - ly, t);
     let t = L::select(negative & t.le(-ly), t + ly, t);
-    L::select(t.lt(zero), t + ly, t)
+    let t = L::select(t.lt(zero), t + ly, t);
+    // ±∞ gives NaN and NaN stays itself, whichever operand order the compiler chose
+    // for the sums above (it decides which NaN, of which sign, comes out).
+    let t = L::select(x.abs().lt(L::splat(f64::INFINITY)), t, L::splat(f64::NAN));
+    L::select(x.eq(x), t, x)
 }
 
 #[cfg(test)]
@@ -636,6 +643,7 @@ mod tests {
                 std::f64::consts::PI,
                 1e6,
                 f64::NAN,
+                -f64::NAN,
                 f64::INFINITY,
             ],
         );
@@ -662,6 +670,7 @@ mod tests {
                 -746.0,
                 -708.5,
                 f64::NAN,
+                -f64::NAN,
                 f64::INFINITY,
                 f64::NEG_INFINITY,
             ],
@@ -678,6 +687,7 @@ mod tests {
                 f64::MIN_POSITIVE,
                 f64::INFINITY,
                 f64::NAN,
+                -f64::NAN,
                 2f64.powi(-54),
             ],
         );
@@ -719,6 +729,7 @@ mod tests {
                 std::f64::consts::FRAC_PI_2,
                 1.5707963267948963,
                 f64::NAN,
+                -f64::NAN,
                 f64::INFINITY,
             ],
         );
@@ -749,6 +760,7 @@ mod tests {
                 1e300,
                 5e-324,
                 f64::NAN,
+                -f64::NAN,
                 f64::INFINITY,
                 f64::NEG_INFINITY,
             ],
@@ -774,6 +786,7 @@ mod tests {
                 -1.0,
                 1.5,
                 f64::NAN,
+                -f64::NAN,
             ],
         );
         let asin_worst = worst_ulps(&ps, lanes_of!(asin), f64::asin);
@@ -815,6 +828,7 @@ mod tests {
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::NAN,
+            -f64::NAN,
         ];
         let mut points: Vec<(f64, f64)> = Vec::new();
         for &y in &specials {
@@ -860,7 +874,18 @@ mod tests {
         let xs = inputs(
             5,
             &[(-10.0, 10.0), (-1e3, 1e3), (-1e7, 1e7)],
-            &[0.0, two_pi, -two_pi, -1e-20, 1e-20, 3.0 * two_pi],
+            &[
+                0.0,
+                two_pi,
+                -two_pi,
+                -1e-20,
+                1e-20,
+                3.0 * two_pi,
+                f64::NAN,
+                -f64::NAN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ],
         );
         fn rem_two_pi<L: Lane>(x: L) -> L {
             rem_euclid(x, 2.0 * std::f64::consts::PI)
