@@ -32,6 +32,8 @@ const HEARTBEAT: Duration = Duration::from_millis(100);
 const IDLE_TICK: Duration = Duration::from_millis(100);
 /// How long a send may wait for room in the coordinator's buffer.
 const SEND_TIMEOUT: Duration = Duration::from_secs(5);
+/// How long a worker told to stop waits for its coordinator's process to end.
+const DYING_COORDINATOR: Duration = Duration::from_secs(2);
 /// How long a worker waits for the task after it joined.
 const TASK_TIMEOUT: Duration = Duration::from_secs(30);
 
@@ -87,7 +89,7 @@ type ResultPublisher = Publisher<ipc::Service, [f64], ResultHeader>;
 /// lost) removes the run's shared memory and files on its way out.
 pub fn serve(options: &WorkerOptions) -> Result<(), FarmError> {
     let result = serve_run(options);
-    if parent_alive(options.parent_pid).is_err() {
+    if coordinator_gone(options) {
         remove_orphaned(options);
     }
     result
@@ -556,11 +558,25 @@ fn die_with_parent(parent_pid: u32) -> Result<(), FarmError> {
 /// is gone (no one else will), exiting as SIGTERM's default would otherwise.
 fn exit_if_told(options: &WorkerOptions) {
     if pegasus_core::stop_requested().is_some() {
-        if parent_alive(options.parent_pid).is_err() {
+        if coordinator_gone(options) {
             remove_orphaned(options);
         }
         std::process::exit(128 + libc::SIGTERM);
     }
+}
+
+/// Whether the coordinator is gone. A worker told to stop first gives a killed
+/// coordinator a moment to finish dying: PDEATHSIG fires when the *thread* that
+/// spawned the worker ends, and the worker is handed to one of the coordinator's
+/// other threads, still alive for a few more instants, so its pid looks alive.
+fn coordinator_gone(options: &WorkerOptions) -> bool {
+    if pegasus_core::stop_requested().is_some() {
+        let deadline = Instant::now() + DYING_COORDINATOR;
+        while parent_alive(options.parent_pid).is_ok() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    parent_alive(options.parent_pid).is_err()
 }
 
 /// Removes the namespace of a run whose coordinator is gone.
