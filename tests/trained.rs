@@ -1,6 +1,7 @@
-//! Policies trained by the commands in the README (deterministic: the same commands
-//! give these files bit for bit) do what the environments issue asks, on held-out
-//! scenarios they never saw.
+//! Policies trained by the commands in the README do what the environments issue
+//! asks, on held-out scenarios they never saw. The helicopter's commands give its file
+//! bit for bit; the bicycle's file predates its step in lanes (our `atan` and `asin`
+//! for libm's), where the same command now forks to another policy.
 
 use pegasus_envs::CRASH_STEP_PENALTY;
 

@@ -34,7 +34,7 @@ pub struct KernelRow {
     pub env: String,
     /// `scalar` (one scenario at a time) or `lanes`.
     pub kernel: &'static str,
-    /// The instruction set that ran (`scalar`, `sse2`, `avx2`, `avx512`).
+    /// The instruction set that ran (`scalar`, `avx2`, `avx512`).
     pub isa: &'static str,
     /// Scenarios stepped together.
     pub lanes: usize,
