@@ -1,4 +1,4 @@
-"""The peers of the gym throughput bench (``cargo bench --bench gym``): the same
+"""The peers of the gym throughput bench (``cargo bench --bench gym_workers_speed``): the same
 episodes as the farm's batch, run by gymnasium's ``AsyncVectorEnv`` and by a
 ``multiprocessing.Pool`` over episodes, each with the given number of processes.
 

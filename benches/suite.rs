@@ -1,4 +1,4 @@
-//! The optimizer suite: issue 11's table, every row on the optimizers' defaults.
+//! The optimizer suite: a table of tasks, every row on the optimizers' defaults.
 //!
 //! `cargo bench --bench suite` trains each row (LQG from a zero gain on the double
 //! integrator and the three unstable systems of `tests/fixtures/lqg`, with fd,

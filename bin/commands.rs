@@ -92,17 +92,17 @@ pub fn train(args: &TrainArgs, flags: Vec<(String, FlagValue)>) -> Result<()> {
 
 pub fn compare(args: &CompareArgs) -> Result<()> {
     let (spec, start) = config::objective(&args.objective, None, args.policy.choice())?;
-    let comparison = pegasus_session::compare(
-        &spec,
-        &start,
-        &config::backend(&args.objective)?,
-        &args.optimizers,
-        &config::hyperparameters(&args.search),
-        args.rollouts,
-        args.heldout_scenarios,
-        args.show.mode(),
-        args.svg.as_deref(),
-    )?;
+    let comparison = pegasus_session::compare(&pegasus_session::CompareConfig {
+        spec: &spec,
+        start: &start,
+        backend: &config::backend(&args.objective)?,
+        optimizers: &args.optimizers,
+        settings: &config::hyperparameters(&args.search),
+        rollouts: args.rollouts,
+        heldout_scenarios: args.heldout_scenarios,
+        progress: args.show.mode(),
+        svg: args.svg.as_deref(),
+    })?;
     show_unless_quiet(&comparison, &args.show)
 }
 

@@ -6,7 +6,7 @@
 //! the coordinator.
 
 use std::sync::Mutex;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use pegasus_core::{
     Evaluation, Evaluator, Isa, NoiseCache, PolicyKind, PolicySpec, ScenarioSet, TaskSpec,
@@ -332,17 +332,21 @@ fn worker_children() -> Vec<u32> {
 #[test]
 fn a_worker_killed_mid_batch_changes_no_bits() {
     let _one_farm_at_a_time = FARMS.lock().unwrap_or_else(|e| e.into_inner());
-    // Long enough that a kill 100 ms in lands mid-batch on 8 lanes of AVX-512 too.
     let spec = spec("cartpole", 24_000);
     let thetas: Vec<f64> = (0..4)
         .flat_map(|c| pegasus_envs::BALANCING_POLICY.map(|w| w * (1.0 + 0.01 * c as f64)))
         .collect();
     let mut serial = build_evaluator(&spec, &backend(BackendKind::Inproc, 1)).unwrap();
     let expected = batch_bits(serial.as_mut(), &spec.scenarios, &thetas);
-    for b in backends()
+    for mut b in backends()
         .into_iter()
         .filter(|b| b.kind == BackendKind::Farm)
     {
+        // The worker of slot 0 stops itself as it takes its first piece: the kill
+        // lands mid-batch by construction, whatever the machine's speed.
+        b.farm
+            .worker_env
+            .push(("PEGASUS_FARM_STOP_SLOT".into(), "0".into()));
         let before = worker_children();
         let mut farm = build_evaluator(&spec, &b).unwrap();
         let workers: Vec<u32> = worker_children()
@@ -350,10 +354,16 @@ fn a_worker_killed_mid_batch_changes_no_bits() {
             .filter(|p| !before.contains(p))
             .collect();
         assert_eq!(workers.len(), b.workers, "{}", name(&b));
-        let victim = workers[0];
         let killer = std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_millis(100));
-            unsafe { libc::kill(victim as i32, libc::SIGKILL) };
+            let deadline = Instant::now() + Duration::from_secs(60);
+            while Instant::now() < deadline {
+                if let Some(victim) = workers.iter().find(|&&p| crate::common::is_stopped(p)) {
+                    unsafe { libc::kill(*victim as i32, libc::SIGKILL) };
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            panic!("no worker stopped at its first piece");
         });
         let got = batch_bits(farm.as_mut(), &spec.scenarios, &thetas);
         killer.join().unwrap();

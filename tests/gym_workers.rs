@@ -463,7 +463,10 @@ fn gym_ids_are_refused_where_rust_would_step_them_and_bad_ids_are_named() {
         "--optimizers reinforce runs its episodes in this process",
     );
     let bench = crate::common::run(&["bench", "--env", cartpole]);
-    assert_user_error(bench, "`cargo bench --bench gym` measures Python workers");
+    assert_user_error(
+        bench,
+        "`cargo bench --bench gym_workers_speed` measures Python workers",
+    );
 }
 
 #[test]

@@ -679,9 +679,10 @@ fn hostile_invocations_exit_with_1_or_2() {
     }
 }
 
-/// What an independent review of these issues found, each pinned.
+/// Odd cases, one after another: an SVG path that is a symbolic link, `--overwrite`
+/// with a bad setting, a horizon beyond memory, a policy as a bare array, no command.
 #[test]
-fn review_findings_stay_fixed() {
+fn links_bad_overwrites_huge_horizons_and_bare_arrays_each_get_their_error() {
     let dir = Scratch::new("review");
     // --svg writes through a link instead of replacing it.
     let target = dir.write("target.svg", "");

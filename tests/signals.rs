@@ -44,15 +44,25 @@ fn stops_cleanly_on(signal: i32, exit_code: i32, name: &str) {
     );
 
     let out = dir.join("signalled");
-    let child = crate::common::spawn(training_args(&out));
+    // The run stops itself after its second batch: the signal arrives mid-run by
+    // construction, delivered when it continues.
+    let child = crate::common::pegasus()
+        .args(training_args(&out))
+        .env("PEGASUS_TEST_STOP_AFTER_BATCH", "2")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn pegasus");
     let coordinator = child.id();
-    let history = format!("{out}/history.jsonl");
-    let under_way = eventually(60.0, || {
-        std::fs::read_to_string(&history).is_ok_and(|h| h.lines().count() >= 2)
-    });
-    assert!(under_way, "training did not get under way");
+    assert!(
+        eventually(60.0, || crate::common::is_stopped(coordinator)),
+        "training did not reach its second batch"
+    );
     let workers = children_of(coordinator);
-    unsafe { libc::kill(coordinator as i32, signal) };
+    unsafe {
+        libc::kill(coordinator as i32, signal);
+        libc::kill(coordinator as i32, libc::SIGCONT);
+    }
     let output = finish(child, 30);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(exit_code), "{stderr}");
@@ -61,7 +71,7 @@ fn stops_cleanly_on(signal: i32, exit_code: i32, name: &str) {
     assert!(said[0].contains(&format!("stopped by {name}")), "{stderr}");
     assert!(
         !std::path::Path::new(&format!("{out}/policy.json")).exists(),
-        "it stopped mid-run"
+        "it wrote the policy of a run it did not finish"
     );
     assert!(
         workers.iter().all(|w| !crate::common::is_running(*w)),

@@ -159,6 +159,14 @@ pub fn is_running(pid: u32) -> bool {
     }
 }
 
+/// Whether `pid` is stopped (SIGSTOP), as a test hook leaves a process.
+pub fn is_stopped(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
+        stat.rsplit_once(')')
+            .is_some_and(|(_, rest)| rest.trim_start().starts_with('T'))
+    })
+}
+
 /// Pids of the live processes whose parent is `parent`.
 pub fn children_of(parent: u32) -> Vec<u32> {
     let mut children = Vec::new();

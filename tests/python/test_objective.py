@@ -26,6 +26,16 @@ def pegasus_json(*args):
     return json.loads(out.stdout)
 
 
+def cpu_ticks(pid):
+    """User and system time of `pid` in clock ticks (0 once it is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0
+    return int(fields[11]) + int(fields[12])
+
+
 def children(pid):
     found = []
     for entry in os.listdir("/proc"):
@@ -142,9 +152,15 @@ def start_long_batch():
     child = subprocess.Popen([sys.executable, "-c", textwrap.dedent(LONG_BATCH)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert child.stdout.readline().strip() == "ready"
-    time.sleep(1.0)  # well inside the batch, which takes minutes
     workers = children(child.pid)
     assert len(workers) == 2, workers
+    # The batch is under way once its workers compute: an idle worker blocks, so CPU
+    # time that grows by a tenth of a second is the batch's (it takes minutes).
+    start = sum(cpu_ticks(w) for w in workers)
+    deadline = time.monotonic() + 60.0
+    while sum(cpu_ticks(w) for w in workers) < start + os.sysconf("SC_CLK_TCK") // 10:
+        assert time.monotonic() < deadline, "the batch did not start"
+        time.sleep(0.01)
     return child, workers
 
 

@@ -15,7 +15,7 @@ use crate::policy::{PolicyClass, StepView};
 use crate::rollout::{Episode, Horizon};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
 use crate::simulator::{LaneSimulator, Payoff, Simulator};
-use crate::task::{Environment, NoiseCache, Task, episodes_of};
+use crate::task::{Environment, PayoffRequest, Task, episodes_of};
 
 /// A [`LaneSimulator`] whose payoffs the lane kernel computes, with the lanes of
 /// [`Task::isa`]. The environment builders wrap every simulator that has lanes.
@@ -30,27 +30,15 @@ impl<S: LaneSimulator + 'static> Environment for InLanes<S> {
         true
     }
 
-    fn payoffs(
-        &self,
-        task: &Task,
-        scenarios: &ScenarioSet,
-        thetas: &[f64],
-        range: Range<usize>,
-        cache: &mut NoiseCache,
-        out: &mut [f64],
-        after_scenario: &mut dyn FnMut(),
-    ) -> u64 {
-        let kernel = LanePayoffs {
-            sim: &self.0,
-            task,
-            scenarios,
-            thetas,
-            range,
-            cache,
-            out,
-            after_scenario,
-        };
-        pegasus_lanes::dispatch(task.isa(), kernel)
+    fn payoffs(&self, request: PayoffRequest<'_>) -> u64 {
+        let isa = request.task.isa();
+        pegasus_lanes::dispatch(
+            isa,
+            LanePayoffs {
+                sim: &self.0,
+                request,
+            },
+        )
     }
 
     fn episodes(
@@ -69,31 +57,28 @@ impl<S: LaneSimulator + 'static> Environment for InLanes<S> {
 /// The arguments of [`Environment::payoffs`], run with the lanes [`dispatch`] picks.
 ///
 /// [`dispatch`]: pegasus_lanes::dispatch
-struct LanePayoffs<'a, S> {
-    sim: &'a S,
-    task: &'a Task,
-    scenarios: &'a ScenarioSet,
-    thetas: &'a [f64],
-    range: Range<usize>,
-    cache: &'a mut NoiseCache,
-    out: &'a mut [f64],
-    after_scenario: &'a mut dyn FnMut(),
+struct LanePayoffs<'s, 'r, S> {
+    sim: &'s S,
+    request: PayoffRequest<'r>,
 }
 
-impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, S> {
+impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
     type Output = u64;
 
     #[inline(always)]
     fn run<L: Lane>(self) -> u64 {
         let LanePayoffs {
             sim,
-            task,
-            scenarios,
-            thetas,
-            range,
-            cache,
-            out,
-            after_scenario,
+            request:
+                PayoffRequest {
+                    task,
+                    scenarios,
+                    thetas,
+                    range,
+                    cache,
+                    out,
+                    after_scenario,
+                },
         } = self;
         let dim = task.dim();
         assert!(

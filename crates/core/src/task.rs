@@ -23,21 +23,11 @@ pub trait Environment: Send + Sync {
         false
     }
 
-    /// Fills `out` with the payoffs of every candidate on every scenario of `range`,
-    /// candidate-major (`out[c · range.len() + (j − range.start)]`), calling
-    /// `after_scenario` once per scenario. Returns the steps simulated. See
+    /// Fills `request.out` with the payoffs of every candidate on every scenario of
+    /// its range, candidate-major (`out[c · range.len() + (j − range.start)]`),
+    /// calling `after_scenario` once per scenario. Returns the steps simulated. See
     /// [`Task::payoffs`].
-    #[allow(clippy::too_many_arguments)]
-    fn payoffs(
-        &self,
-        task: &Task,
-        scenarios: &ScenarioSet,
-        thetas: &[f64],
-        range: Range<usize>,
-        cache: &mut NoiseCache,
-        out: &mut [f64],
-        after_scenario: &mut dyn FnMut(),
-    ) -> u64;
+    fn payoffs(&self, request: PayoffRequest<'_>) -> u64;
 
     /// Runs θ on each scenario of `range`, showing every step to `on_step` (with the
     /// scenario index) and every finished episode to `on_episode`.
@@ -57,26 +47,8 @@ impl<S: Simulator + 'static> Environment for S {
         self
     }
 
-    fn payoffs(
-        &self,
-        task: &Task,
-        scenarios: &ScenarioSet,
-        thetas: &[f64],
-        range: Range<usize>,
-        cache: &mut NoiseCache,
-        out: &mut [f64],
-        after_scenario: &mut dyn FnMut(),
-    ) -> u64 {
-        payoffs_of(
-            self,
-            task,
-            scenarios,
-            thetas,
-            range,
-            cache,
-            out,
-            after_scenario,
-        )
+    fn payoffs(&self, request: PayoffRequest<'_>) -> u64 {
+        payoffs_of(self, request)
     }
 
     fn episodes(
@@ -328,22 +300,47 @@ impl Task {
         out: &mut [f64],
         after_scenario: &mut dyn FnMut(),
     ) -> u64 {
-        self.env
-            .payoffs(self, scenarios, thetas, range, cache, out, after_scenario)
+        self.env.payoffs(PayoffRequest {
+            task: self,
+            scenarios,
+            thetas,
+            range,
+            cache,
+            out,
+            after_scenario,
+        })
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn payoffs_of<S: Simulator>(
-    sim: &S,
-    task: &Task,
-    scenarios: &ScenarioSet,
-    thetas: &[f64],
-    range: Range<usize>,
-    cache: &mut NoiseCache,
-    out: &mut [f64],
-    after_scenario: &mut dyn FnMut(),
-) -> u64 {
+/// One request for payoffs: the candidates of a batch on a range of scenarios, and
+/// where the payoffs go. What [`Environment::payoffs`] computes, scalar or in lanes.
+pub struct PayoffRequest<'a> {
+    /// The task: its policy class, horizon and instruction set.
+    pub task: &'a Task,
+    /// The scenario set the range indexes.
+    pub scenarios: &'a ScenarioSet,
+    /// The candidates, `K × dim`, row after row.
+    pub thetas: &'a [f64],
+    /// The scenarios to run.
+    pub range: Range<usize>,
+    /// Noise kept between batches.
+    pub cache: &'a mut NoiseCache,
+    /// `K × range.len()` payoffs, candidate-major.
+    pub out: &'a mut [f64],
+    /// Called as each scenario's rollouts are done.
+    pub after_scenario: &'a mut dyn FnMut(),
+}
+
+fn payoffs_of<S: Simulator>(sim: &S, request: PayoffRequest<'_>) -> u64 {
+    let PayoffRequest {
+        task,
+        scenarios,
+        thetas,
+        range,
+        cache,
+        out,
+        after_scenario,
+    } = request;
     let dim = task.dim();
     assert!(
         dim > 0 && thetas.len().is_multiple_of(dim),

@@ -196,6 +196,14 @@ impl Simulator for Acrobot {
     }
 }
 
+impl crate::Configured for Acrobot {
+    type Config = AcrobotConfig;
+
+    fn from_config(config: AcrobotConfig) -> Result<Acrobot, crate::ConfigError> {
+        Acrobot::new(config)
+    }
+}
+
 impl LaneSimulator for Acrobot {
     #[inline(always)]
     fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {

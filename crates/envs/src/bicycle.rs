@@ -67,10 +67,10 @@
 //! - Actions: continuous here; RLLib's are 9 discrete pairs from {−2, 0, 2} N·m ×
 //!   {−0.02, 0, 0.02} m (lines 150-151). RLLib starts upright, heading north (lines
 //!   156-167); here the scenario draws a small tilt and a heading.
-//! - Before issue 17, pegasus rolled the back tyre along the old `ψ` and turned `ψ` at
-//!   `v tan θ / l`, as RLPy does; at θ = 1.204 that turns 0.065 rad in a step where
-//!   bike.c turns 0.023, and the positions differed by up to 2 cm a step. That model
-//!   is gone: what Randløv & Alstrøm, and the PEGASUS paper after them, rode is this.
+//! - Not RLPy's kinematics, which roll the back tyre along the old `ψ` and turn `ψ` at
+//!   `v tan θ / l`: at θ = 1.204 that turns 0.065 rad in a step where bike.c turns
+//!   0.023, and the positions differ by up to 2 cm a step. What Randløv & Alstrøm,
+//!   and the PEGASUS paper after them, rode is bike.c's.
 //!
 //! Noise (drawn from the scenario): reset, 2 uniforms, an initial tilt
 //! `ω₀ ~ U(±initial_tilt)` (0.01 rad) and heading `ψ₀ ~ U(±initial_heading)` (π/4);
@@ -283,6 +283,14 @@ impl Simulator for Bicycle {
 
     fn step(&self, state: &mut [f64], action: &[f64], noise: &[f64]) -> Transition {
         self.step_lanes(state, action, noise).into()
+    }
+}
+
+impl crate::Configured for Bicycle {
+    type Config = BicycleConfig;
+
+    fn from_config(config: BicycleConfig) -> Result<Bicycle, crate::ConfigError> {
+        Bicycle::new(config)
     }
 }
 

@@ -128,6 +128,14 @@ impl Simulator for CartPole {
     }
 }
 
+impl crate::Configured for CartPole {
+    type Config = CartPoleConfig;
+
+    fn from_config(config: CartPoleConfig) -> Result<CartPole, crate::ConfigError> {
+        CartPole::new(config)
+    }
+}
+
 impl LaneSimulator for CartPole {
     #[inline(always)]
     fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {

@@ -486,6 +486,14 @@ impl Simulator for Helicopter {
     }
 }
 
+impl crate::Configured for Helicopter {
+    type Config = HelicopterConfig;
+
+    fn from_config(config: HelicopterConfig) -> Result<Helicopter, crate::ConfigError> {
+        Helicopter::new(config)
+    }
+}
+
 impl LaneSimulator for Helicopter {
     #[inline(always)]
     fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {

@@ -25,7 +25,7 @@ mod pendulum;
 
 use std::sync::Arc;
 
-use pegasus_core::{Environment, InLanes};
+use pegasus_core::{Environment, InLanes, LaneSimulator};
 use serde::de::DeserializeOwned;
 
 pub use acrobot::{Acrobot, AcrobotConfig};
@@ -39,7 +39,8 @@ pub use lqg::{GainError, Lqg, LqgConfig, LqgError, LqgOptimum, RiccatiFailure};
 pub use mountain_car::{MountainCar, MountainCarConfig};
 pub use pendulum::{Pendulum, PendulumConfig};
 
-/// One line of the registry.
+/// One line of the registry: everything the rest of the workspace knows of an
+/// environment, and how to build it.
 #[derive(Clone, Copy, Debug)]
 pub struct EnvInfo {
     /// The id used on the command line.
@@ -48,6 +49,32 @@ pub struct EnvInfo {
     pub summary: &'static str,
     /// Whether its default linear policy has an offset (a pure gain otherwise).
     pub default_bias: bool,
+    /// Builds it from its JSON configuration (`None`: the defaults).
+    build: Builder,
+}
+
+type Builder =
+    fn(&'static str, Option<&serde_json::Value>) -> Result<Arc<dyn Environment>, EnvError>;
+
+/// A simulator the registry can hold: built from a configuration of named fields, and
+/// stepping in lanes. The registry builds every entry through [`in_lanes`], so an
+/// environment without lanes cannot be registered, and none runs the scalar path by
+/// mistake.
+pub trait Configured: LaneSimulator + Sized + 'static {
+    /// Its configuration, a JSON object of named fields, each with a default.
+    type Config: DeserializeOwned + Default;
+    /// The simulator, or the field of `config` that does not make one.
+    fn from_config(config: Self::Config) -> Result<Self, ConfigError>;
+}
+
+/// Builds `S` from `config` over its defaults, in lanes.
+fn in_lanes<S: Configured>(
+    env: &'static str,
+    config: Option<&serde_json::Value>,
+) -> Result<Arc<dyn Environment>, EnvError> {
+    let simulator =
+        S::from_config(parse(env, config)?).map_err(|error| EnvError::Config { env, error })?;
+    Ok(Arc::new(InLanes(simulator)))
 }
 
 /// Every environment, in the order `pegasus envs` lists them.
@@ -56,36 +83,43 @@ pub const ENVIRONMENTS: &[EnvInfo] = &[
         id: "cartpole",
         summary: "CartPole-v1 (gymnasium 1.4.0) with wind gusts",
         default_bias: true,
+        build: in_lanes::<CartPole>,
     },
     EnvInfo {
         id: "pendulum",
         summary: "Pendulum-v1 (gymnasium 1.4.0) with a disturbance torque",
         default_bias: true,
+        build: in_lanes::<Pendulum>,
     },
     EnvInfo {
         id: "mountaincar-continuous",
         summary: "MountainCarContinuous-v0 (gymnasium 1.4.0, float32) with a force disturbance",
         default_bias: true,
+        build: in_lanes::<MountainCar>,
     },
     EnvInfo {
         id: "acrobot",
         summary: "Acrobot-v1 (gymnasium 1.4.0) with a torque disturbance",
         default_bias: true,
+        build: in_lanes::<Acrobot>,
     },
     EnvInfo {
         id: "lqg",
         summary: "linear-quadratic-Gaussian POMDP with a steady-state Kalman filter",
         default_bias: false,
+        build: in_lanes::<Lqg>,
     },
     EnvInfo {
         id: "helicopter-hover",
         summary: "RL-Competition 2008 helicopter hover (XCell Tempest) in wind",
         default_bias: true,
+        build: in_lanes::<Helicopter>,
     },
     EnvInfo {
         id: "bicycle",
         summary: "Randløv & Alstrøm bicycle: balance and ride to a goal",
         default_bias: true,
+        build: in_lanes::<Bicycle>,
     },
 ];
 
@@ -94,6 +128,7 @@ const GYM_INFO: EnvInfo = EnvInfo {
     id: "gym:ID",
     summary: "a gymnasium environment, stepped by Python farm workers (--backend farm)",
     default_bias: true,
+    build: |id, _| Err(EnvError::Foreign { id: id.to_string() }),
 };
 
 /// Why an environment could not be built.
@@ -206,25 +241,12 @@ pub fn build(
         return Err(EnvError::Foreign { id: id.to_string() });
     }
     let info = info(id)?;
-    let env = info.id;
-    let bad = |error: ConfigError| EnvError::Config { env, error };
-    Ok(match env {
-        "cartpole" => Arc::new(InLanes(CartPole::new(parse(env, config)?).map_err(bad)?)),
-        "pendulum" => Arc::new(InLanes(Pendulum::new(parse(env, config)?).map_err(bad)?)),
-        "mountaincar-continuous" => {
-            Arc::new(InLanes(MountainCar::new(parse(env, config)?).map_err(bad)?))
-        }
-        "acrobot" => Arc::new(InLanes(Acrobot::new(parse(env, config)?).map_err(bad)?)),
-        "lqg" => Arc::new(InLanes(lqg(config)?)),
-        "helicopter-hover" => Arc::new(InLanes(Helicopter::new(parse(env, config)?).map_err(bad)?)),
-        "bicycle" => Arc::new(InLanes(Bicycle::new(parse(env, config)?).map_err(bad)?)),
-        _ => unreachable!("every registry entry is built above"),
-    })
+    (info.build)(info.id, config)
 }
 
 /// The LQG system of `config` (the double integrator by default), validated and solved.
 pub fn lqg(config: Option<&serde_json::Value>) -> Result<Lqg, EnvError> {
-    Lqg::new(parse("lqg", config)?).map_err(|error| EnvError::Config { env: "lqg", error })
+    Lqg::from_config(parse("lqg", config)?).map_err(|error| EnvError::Config { env: "lqg", error })
 }
 
 fn parse<C: DeserializeOwned + Default>(

@@ -1168,6 +1168,14 @@ impl Simulator for Lqg {
     }
 }
 
+impl crate::Configured for Lqg {
+    type Config = LqgConfig;
+
+    fn from_config(config: LqgConfig) -> Result<Lqg, crate::ConfigError> {
+        Lqg::new(config)
+    }
+}
+
 impl LaneSimulator for Lqg {
     #[inline(always)]
     fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {
@@ -1412,9 +1420,9 @@ mod tests {
         assert!((exact - j).abs() <= 1e-6 * j, "J* {j}, Lyapunov {exact}");
     }
 
-    /// Issue 10, item 12: `B` of 10¹⁰ is as controllable as `B` of 1, and was
-    /// refused as not stabilizable (then the doubling met a singular matrix). Its
-    /// optimum is that of `B/10¹⁰` with `R/10²⁰` (u scaled by 10¹⁰).
+    /// `B` of 10¹⁰ is as controllable as `B` of 1: it is not refused as not
+    /// stabilizable, and the doubling meets no singular matrix. Its optimum is that of
+    /// `B/10¹⁰` with `R/10²⁰` (u scaled by 10¹⁰).
     #[test]
     fn a_controllable_b_of_1e10_builds() {
         let big = built(|c| c.b = vec![vec![1e10], vec![1e10]]).unwrap();
@@ -1430,8 +1438,7 @@ mod tests {
         assert_consistent(&small);
     }
 
-    /// Issue 10, item 12: `A₁₁ = 10⁶` was refused as not detectable, though `C = [1 0]`
-    /// observes both modes (`CA = [10⁶, 0.1]`). It builds with stable closed loops;
+    /// `A₁₁ = 10⁶` is detectable: `C = [1 0]` observes both modes (`CA = [10⁶, 0.1]`). It builds with stable closed loops;
     /// its filter barely sees the mode at 1 (`(I − LC)A` has radius 1 − 2.5·10⁻⁹), so
     /// the 2n-state Lyapunov route of `average_cost_of_policy` is not asked of it.
     #[test]
@@ -1448,10 +1455,9 @@ mod tests {
         assert_consistent(&observed);
     }
 
-    /// Issue 10, item 12: `R = 10⁻²⁰` was refused as "not positive definite (smallest
-    /// eigenvalue 1e-20)". It is the cheap-control limit, `K = [200/21, 220/21]`
-    /// for the double integrator; and `R = 10⁻³⁰`, which the doubling answered with a
-    /// wrong `J*` of 0.152, now gives the same.
+    /// `R = 10⁻²⁰` is positive definite, however small: it is the cheap-control limit,
+    /// `K = [200/21, 220/21]` for the double integrator, and `R = 10⁻³⁰` gives the same
+    /// (a naive doubling answers it with a wrong `J*` of 0.152).
     #[test]
     fn an_r_of_1e_minus_20_builds_as_the_cheap_control_limit() {
         let limit = [200.0 / 21.0, 220.0 / 21.0];
@@ -1476,7 +1482,7 @@ mod tests {
         assert_consistent(&built(|c| c.q = vec![vec![1e-20, 0.0], vec![0.0, 1e-20]]).unwrap());
     }
 
-    /// Issue 10, item 12: `R = 10¹⁰⁰` was blamed on matrix Q. The control is then too
+    /// `R = 10¹⁰⁰` is blamed on R, not on Q: the control is then too
     /// costly to move the double integrator's modes at 1 in double precision: the
     /// error names R and the control equation (and `V = 10¹⁰⁰` names V and the filter).
     #[test]

@@ -229,6 +229,14 @@ impl Simulator for MountainCar {
     }
 }
 
+impl crate::Configured for MountainCar {
+    type Config = MountainCarConfig;
+
+    fn from_config(config: MountainCarConfig) -> Result<MountainCar, crate::ConfigError> {
+        MountainCar::new(config)
+    }
+}
+
 impl LaneSimulator for MountainCar {
     #[inline(always)]
     fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {

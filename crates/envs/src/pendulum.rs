@@ -134,6 +134,14 @@ impl Simulator for Pendulum {
     }
 }
 
+impl crate::Configured for Pendulum {
+    type Config = PendulumConfig;
+
+    fn from_config(config: PendulumConfig) -> Result<Pendulum, crate::ConfigError> {
+        Pendulum::new(config)
+    }
+}
+
 impl LaneSimulator for Pendulum {
     #[inline(always)]
     fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]) {

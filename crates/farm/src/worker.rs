@@ -60,6 +60,9 @@ const ANNOUNCE_VERSION_VAR: &str = "PEGASUS_FARM_ANNOUNCE_VERSION";
 /// Benchmark hook: the worker of this slot runs at half speed (it rests as long as
 /// it computed after every piece), for the load-imbalance bench.
 const HALF_SPEED_SLOT_VAR: &str = "PEGASUS_FARM_HALF_SPEED_SLOT";
+/// Test hook: the worker of this slot stops itself (SIGSTOP) as it takes its first
+/// piece, so that a test can kill it mid-batch by construction.
+const STOP_SLOT_VAR: &str = "PEGASUS_FARM_STOP_SLOT";
 
 impl WorkerOptions {
     /// The options of worker `slot` of the run at (`prefix`, `root`, `run_id`), whose
@@ -185,6 +188,8 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
     let mut values = Vec::new();
     let half_speed =
         std::env::var(HALF_SPEED_SLOT_VAR).is_ok_and(|s| s == options.slot.to_string());
+    let mut stop_at_first_piece =
+        std::env::var(STOP_SLOT_VAR).is_ok_and(|s| s == options.slot.to_string());
     loop {
         // Every request that has arrived first: a new batch, pieces taken over from
         // others, or pieces taken away to be computed elsewhere.
@@ -263,6 +268,10 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
             continue;
         };
         let piece = current.next_piece();
+        if std::mem::take(&mut stop_at_first_piece) {
+            // SAFETY: raising a signal at oneself has no memory effects.
+            unsafe { libc::raise(libc::SIGSTOP) };
+        }
         let started = Instant::now();
         outbox.send(current, piece, &task, &mut cache, &mut values)?;
         if half_speed {

@@ -39,6 +39,8 @@ mod reinforce;
 mod run;
 mod spsa;
 mod validate;
+#[cfg(test)]
+mod validation_tests;
 
 use serde::{Deserialize, Serialize};
 
@@ -49,7 +51,9 @@ pub use nelder_mead::{NelderMead, NelderMeadConfig};
 pub use random::Random;
 pub use random_search::{RandomSearch, RandomSearchConfig};
 pub use reinforce::{Reinforce, ReinforceConfig, ReinforceUpdate};
-pub use run::{BatchObjective, InputSource, Progress, RunState, Stop, run};
+pub use run::{
+    BatchObjective, InputSource, LoopObjective, Progress, RunState, Stop, run, run_with,
+};
 pub use spsa::{Spsa, SpsaConfig};
 pub use validate::{
     MAX_BATCH_NUMBERS, MAX_EVALUATIONS, MAX_POPULATION, MAX_TEXT, MAX_TRIALS, StateError,

@@ -109,14 +109,21 @@ pub type BatchObjective<'a, E> = dyn FnMut(&[f64]) -> Result<Vec<f64>, E> + 'a;
 /// The statistics of the inputs a policy visits, for optimizers that ask for them.
 pub type InputSource<'a, E> = dyn FnMut(&[f64]) -> Result<InputStatistics, E> + 'a;
 
-/// Runs `optimizer` on `evaluate` (larger is better) from `state` until the budget of
-/// evaluations or convergence, calling `observe` after every batch with the state and
-/// the optimizer (to log, plot or checkpoint); an error from `observe` stops the run
-/// at once. A batch that would exceed the budget is
-/// not evaluated; one evaluation is kept for the optimizer's
-/// [recommendation](Optimizer::recommendation), scored last. Ties keep the earlier
-/// candidate, so the outcome is a function of the values alone, and resuming from a
-/// saved (state, optimizer) continues the same run.
+/// What [`run_with`] drives besides the optimizer: the objective, the input
+/// statistics some optimizers ask for, and what happens after each batch. One object,
+/// so that all three can share the caller's evaluator and records.
+pub trait LoopObjective<O: ?Sized, E> {
+    /// The values of the flat `K × dim` candidates, larger is better.
+    fn evaluate(&mut self, candidates: &[f64]) -> Result<Vec<f64>, E>;
+    /// The statistics of the inputs the policy `point` visits, for optimizers that
+    /// ask for them (ARS V2); `None` when this objective has none to give.
+    fn input_statistics(&mut self, point: &[f64]) -> Option<Result<InputStatistics, E>>;
+    /// Called after every batch with the run state and the optimizer (to log, plot or
+    /// checkpoint); an error stops the run at once.
+    fn observe(&mut self, progress: &Progress, state: &RunState, optimizer: &O) -> Result<(), E>;
+}
+
+/// [`run_with`] on closures: `evaluate`, `inputs` (if any) and `observe`.
 pub fn run<O: Optimizer + ?Sized, E>(
     optimizer: &mut O,
     state: &mut RunState,
@@ -125,23 +132,57 @@ pub fn run<O: Optimizer + ?Sized, E>(
     budget: usize,
     observe: &mut dyn FnMut(&Progress, &RunState, &O) -> Result<(), E>,
 ) -> Result<Stop, E> {
-    let mut inputs = inputs;
+    struct Closures<'c, 'e, 'i, O: ?Sized, E> {
+        evaluate: &'c mut BatchObjective<'e, E>,
+        inputs: Option<&'c mut InputSource<'i, E>>,
+        observe: &'c mut dyn FnMut(&Progress, &RunState, &O) -> Result<(), E>,
+    }
+    impl<O: ?Sized, E> LoopObjective<O, E> for Closures<'_, '_, '_, O, E> {
+        fn evaluate(&mut self, candidates: &[f64]) -> Result<Vec<f64>, E> {
+            (self.evaluate)(candidates)
+        }
+        fn input_statistics(&mut self, point: &[f64]) -> Option<Result<InputStatistics, E>> {
+            self.inputs.as_deref_mut().map(|source| source(point))
+        }
+        fn observe(&mut self, progress: &Progress, state: &RunState, o: &O) -> Result<(), E> {
+            (self.observe)(progress, state, o)
+        }
+    }
+    let mut closures = Closures {
+        evaluate,
+        inputs,
+        observe,
+    };
+    run_with(optimizer, state, budget, &mut closures)
+}
+
+/// Runs `optimizer` on `objective` from `state` until the budget of evaluations or
+/// convergence, calling its `observe` after every batch. A batch that would exceed
+/// the budget is not evaluated; one evaluation is kept for the optimizer's
+/// [recommendation](Optimizer::recommendation), scored last. Ties keep the earlier
+/// candidate, so the outcome is a function of the values alone, and resuming from a
+/// saved (state, optimizer) continues the same run.
+pub fn run_with<O: Optimizer + ?Sized, E>(
+    optimizer: &mut O,
+    state: &mut RunState,
+    budget: usize,
+    objective: &mut dyn LoopObjective<O, E>,
+) -> Result<Stop, E> {
     let reserve = usize::from(optimizer.recommendation().is_some());
     let stop = loop {
         if let Some(reason) = optimizer.converged() {
             break Stop::Converged(reason);
         }
-        if let (Some(theta), Some(source)) =
-            (optimizer.wants_input_statistics(), inputs.as_deref_mut())
+        if let Some(theta) = optimizer.wants_input_statistics()
+            && let Some(statistics) = objective.input_statistics(&theta)
         {
-            let statistics = source(&theta)?;
-            optimizer.tell_input_statistics(&statistics);
+            optimizer.tell_input_statistics(&statistics?);
         }
         let batch = optimizer.ask();
         if batch.is_empty() || state.evaluations + batch.len() + reserve > budget {
             break Stop::Budget;
         }
-        let values = evaluate_batch(&batch, state, evaluate)?;
+        let values = evaluate_batch(&batch, state, objective)?;
         optimizer.tell(&values);
         let progress = Progress {
             iteration: state.iterations,
@@ -150,12 +191,12 @@ pub fn run<O: Optimizer + ?Sized, E>(
             best_value: state.best_value,
             note: optimizer.note(),
         };
-        observe(&progress, state, optimizer)?;
+        objective.observe(&progress, state, optimizer)?;
     };
     if let Some(theta) = optimizer.recommendation()
         && state.evaluations < budget
     {
-        let values = evaluate_batch(&[theta], state, evaluate)?;
+        let values = evaluate_batch(&[theta], state, objective)?;
         let progress = Progress {
             iteration: state.iterations,
             evaluations: state.evaluations,
@@ -163,19 +204,19 @@ pub fn run<O: Optimizer + ?Sized, E>(
             best_value: state.best_value,
             note: "evaluated the recommendation".into(),
         };
-        observe(&progress, state, optimizer)?;
+        objective.observe(&progress, state, optimizer)?;
     }
     Ok(stop)
 }
 
 /// Evaluates one batch, counts it, and keeps its best candidate if it beats the best.
-fn evaluate_batch<E>(
+fn evaluate_batch<O: ?Sized, E>(
     batch: &[Vec<f64>],
     state: &mut RunState,
-    evaluate: &mut BatchObjective<'_, E>,
+    objective: &mut dyn LoopObjective<O, E>,
 ) -> Result<Vec<f64>, E> {
     let flat: Vec<f64> = batch.iter().flatten().copied().collect();
-    let values = evaluate(&flat)?;
+    let values = objective.evaluate(&flat)?;
     assert_eq!(values.len(), batch.len(), "one value per candidate");
     state.evaluations += batch.len();
     state.iterations += 1;

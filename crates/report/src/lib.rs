@@ -18,14 +18,14 @@
 mod comparison;
 mod curve;
 mod histogram;
-mod landscape;
+mod landscape_plot;
 mod page;
 mod style;
 
 pub use comparison::{ComparedRun, comparison};
 pub use curve::{CurvePoint, LearningCurve, learning_curve};
 pub use histogram::{Bin, PayoffHistogram, payoff_histogram};
-pub use landscape::{LandscapePlot, landscape};
+pub use landscape_plot::{LandscapePlot, landscape};
 pub use page::{Figure, ReportPage, escape, report_page};
 
 /// A plot that could not be drawn.

@@ -1,15 +1,19 @@
 //! The session: everything a command does around an optimizer, above the evaluator
-//! backends and below the command line.
+//! backends and below the command line. Its rooms, bottom up (each imports only from
+//! the rooms before it):
 //!
-//! - [`build_evaluator`]: the one builder of the objective, a [`TaskSpec`] and a
-//!   [`BackendSpec`] in, an [`Evaluator`] out, for every command.
-//! - [`train`]: a run in a run directory: `task.json`, `history.jsonl`, a binary
-//!   [`Checkpoint`] after every batch, resume, `policy.json`, `summary.json`.
-//! - [`optimize`]: the one run loop (ask → evaluate → tell → record → checkpoint →
-//!   stop?), shared by [`train`] and [`compare`]; [`reinforce`], the stochastic
-//!   baseline's episode loop.
-//! - [`evaluate_policy`], [`bench`], [`landscape`], [`environments`], [`lqg_optimum`]
-//!   and [`step_lines`] for the other commands, each with a report that prints itself
+//! - `process`: errors, the exit status and one-line messages, signals, output for
+//!   people, and how a command runs (under `mpirun`, as one rank of the job);
+//! - `backends`: the task spec from the flags, the one builder of the evaluator for
+//!   every command ([`build_evaluator`]), its guard on memory, and gym's Python workers;
+//! - `artifacts`: what a run reads and writes: input files, the run directory and its
+//!   history (JSON lines and CSV), checkpoints, the config file;
+//! - `run`: the one run loop ([`optimize`]: ask → evaluate → tell → record →
+//!   checkpoint → stop?), the optimizer's construction, the progress view, parameter
+//!   scaling, and REINFORCE's episode loop ([`reinforce`]);
+//! - `commands`: one file per subcommand ([`train`], [`evaluate_policy`], [`compare`],
+//!   [`bench`], [`bench_kernels`], [`landscape`], [`plot_run`], [`environments`],
+//!   [`lqg_optimum`], [`step_lines`]), each with a report that prints itself
 //!   (`Display`) and serializes (`--json`).
 //!
 //! ```no_run
@@ -40,63 +44,44 @@
 
 #![deny(missing_docs)]
 
-mod bench;
-mod checkpoint;
-mod compare;
-mod config_file;
-mod error;
-mod eval;
-mod exit;
-mod gym;
-mod history_csv;
-mod human;
-mod kernels;
-mod landscape;
-mod limits;
-mod listing;
-mod lqg;
-mod objective;
-mod optimizer;
-mod plot;
-mod progress;
-#[cfg(test)]
-mod proptests;
-mod reinforce;
+mod artifacts;
+mod backends;
+mod commands;
+mod process;
 mod run;
-mod scaling;
-mod signals;
-mod sim;
-mod spec;
-mod spmd;
-mod train;
 
-pub use bench::{BackendFigures, BenchConfig, BenchReport, RoundTrip, bench, mpi_backend};
-pub use checkpoint::{Checkpoint, CheckpointError, FORMAT_VERSION, MAGIC};
-pub use compare::{CompareRow, Comparison, compare};
-pub use config_file::{ConfigFileError, FlagValue, config_path, flags_of_file, write_config};
-pub use error::{SessionError, signal_name};
-pub use eval::{EpisodeReport, EvalReport, evaluate_policy};
-pub use exit::{exit_for, one_line, report_panics_in_one_line, show};
-pub use gym::DEFAULT_PYTHON;
-pub use human::{count, estimate, significant};
-pub use kernels::{KernelBenchConfig, KernelReport, KernelRow, bench_kernels};
-pub use landscape::{Landscape, landscape};
-pub use limits::{available_memory, check_table_fits};
-pub use listing::{EnvironmentRow, environments};
-pub use lqg::{LqgReport, lqg_optimum};
-pub use objective::{
-    BackendKind, BackendSpec, FarmSettings, build_evaluator, policy_for_env, policy_from_file,
-    read_env_config, read_json, read_policy_file,
+pub use artifacts::checkpoint::{Checkpoint, CheckpointError, FORMAT_VERSION, MAGIC};
+pub use artifacts::config_file::{
+    ConfigFileError, FlagValue, config_path, flags_of_file, write_config,
 };
-pub use optimizer::{Hyperparameters, OptimizerName, build_optimizer};
+pub use artifacts::input_files::{
+    policy_for_env, policy_from_file, read_env_config, read_json, read_policy_file,
+};
+pub use artifacts::run_dir::{RunDir, write_atomically};
+pub use backends::builder::{BackendKind, BackendSpec, FarmSettings, build_evaluator};
+pub use backends::guard::{available_memory, check_table_fits};
+pub use backends::objective_spec::{ObjectiveChoice, PolicyChoice, build_spec};
+pub use backends::python_workers::DEFAULT_PYTHON;
+pub use commands::bench::{
+    BackendFigures, BenchConfig, BenchReport, RoundTrip, bench, mpi_backend,
+};
+pub use commands::compare::{CompareConfig, CompareRow, Comparison, compare};
+pub use commands::envs::{EnvironmentRow, environments};
+pub use commands::eval::{EpisodeReport, EvalReport, evaluate_policy};
+pub use commands::kernels::{KernelBenchConfig, KernelReport, KernelRow, bench_kernels};
+pub use commands::landscape::{Landscape, landscape};
+pub use commands::lqg_optimum::{LqgReport, lqg_optimum};
+pub use commands::plot::{CURVE, HELDOUT_PLOT, Plotted, REPORT, plot_run};
+pub use commands::sim::step_lines;
+pub use commands::train::{RUN_FILES, TrainConfig, TrainSummary, run_identity, train};
 pub use pegasus_core::{Evaluator, TaskSpec};
-pub use plot::{CURVE, HELDOUT_PLOT, Plotted, REPORT, plot_run};
-pub use progress::{ProgressMode, ProgressView};
-pub use reinforce::{reinforce, stochastic_kind};
-pub use run::{Report, RunDir, Trained, optimize, report, write_atomically};
-pub use scaling::Scaling;
-pub use signals::stop_on_signals;
-pub use sim::step_lines;
-pub use spec::{ObjectiveChoice, PolicyChoice, build_spec};
-pub use spmd::{launched_rank, refuse_stray_rank, run_as_rank, run_command};
-pub use train::{RUN_FILES, TrainConfig, TrainSummary, run_identity, train};
+pub use process::error::{SessionError, signal_name};
+pub use process::exit::{exit_for, one_line, report_panics_in_one_line, show};
+pub use process::human::{count, estimate, significant};
+pub use process::launch::{launched_rank, refuse_stray_rank, run_as_rank, run_command};
+pub use process::stop_signals::stop_on_signals;
+pub use run::optimizer_choice::{Hyperparameters, OptimizerName, build_optimizer};
+pub use run::progress_view::{ProgressMode, ProgressView};
+pub use run::reinforce_episodes::{reinforce, stochastic_kind};
+pub use run::run_loop::{Records, Report, RunStart, Trained, optimize, report};
+pub use run::scaling::Scaling;
