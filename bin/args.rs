@@ -160,7 +160,7 @@ pub struct FarmArgs {
     #[arg(long, value_name = "US", default_value_t = FarmSettings::SPIN_US)]
     pub spin_us: u64,
     /// gym:ID: the Python interpreter of the workers, one with gymnasium and iceoryx2
-    /// installed (see the README) [default: $PEGASUS_PYTHON, else python3].
+    /// installed (see docs/gymnasium.md) [default: $PEGASUS_PYTHON, else python3].
     #[arg(long, value_name = "PYTHON", default_value_os_t = FarmSettings::default_python(), hide_default_value = true)]
     pub python: std::path::PathBuf,
 }

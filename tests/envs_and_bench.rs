@@ -11,18 +11,9 @@ fn envs_lists_every_environment_with_its_dimensions() {
         .map(|l| serde_json::from_str(l).expect("one JSON object a line"))
         .collect();
     let ids: Vec<&str> = rows.iter().map(|r| r["id"].as_str().unwrap()).collect();
-    assert_eq!(
-        ids,
-        [
-            "cartpole",
-            "pendulum",
-            "mountaincar-continuous",
-            "acrobot",
-            "lqg",
-            "helicopter-hover",
-            "bicycle"
-        ]
-    );
+    let registered: Vec<&str> = pegasus_envs::ENVIRONMENTS.iter().map(|e| e.id).collect();
+    assert_eq!(ids, registered);
+    assert_eq!(ids[0], "cartpole");
     let cartpole = &rows[0];
     assert_eq!(
         (

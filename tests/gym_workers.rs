@@ -199,8 +199,6 @@ fn the_python_side_draws_pegasus_reset_seeds_and_mirrors_the_header_layouts() {
         assert_eq!(seeds, ours, "{split}");
     }
 
-    use pegasus_farm::protocol::{Assignment, RequestHeader, ResultHeader, TaskHeader};
-    use std::mem::{align_of, offset_of, size_of};
     let output = Command::new(&python)
         .args([
             "-c",
@@ -210,23 +208,219 @@ fn the_python_side_draws_pegasus_reset_seeds_and_mirrors_the_header_layouts() {
         .output()
         .expect("run python");
     let theirs: serde_json::Value = serde_json::from_slice(&output.stdout).expect("layouts");
-    let ours = serde_json::json!({
-        "TaskHeader": [size_of::<TaskHeader>(), align_of::<TaskHeader>()],
-        "Assignment": [size_of::<Assignment>(), align_of::<Assignment>()],
-        "RequestHeader": [size_of::<RequestHeader>(), align_of::<RequestHeader>()],
-        "ResultHeader": [size_of::<ResultHeader>(), align_of::<ResultHeader>()],
-        "RequestHeader.piece_level": offset_of!(RequestHeader, piece_level),
-        "RequestHeader.assignments": offset_of!(RequestHeader, assignments),
-        "ResultHeader.probe": offset_of!(ResultHeader, probe),
-        "ResultHeader.node_id": offset_of!(ResultHeader, node_id),
-        "ResultHeader.message": offset_of!(ResultHeader, message),
-        "PROTOCOL_VERSION": pegasus_farm::protocol::PROTOCOL_VERSION,
-        "MAX_ASSIGNMENTS": pegasus_farm::protocol::MAX_ASSIGNMENTS,
-        "MAX_MESSAGE": pegasus_farm::protocol::MAX_MESSAGE,
-        "MAX_PIECE_LEVEL": pegasus_core::reduction::MAX_PIECE_LEVEL,
-        "PROBE_SEED": pegasus_farm::protocol::PROBE_SEED,
-    });
-    assert_eq!(theirs, ours);
+    assert_eq!(theirs, protocol_as_rust_has_it());
+}
+
+/// The gym worker's policy classes (`pegasus.gym.policy`) act as Rust's do: linear
+/// policies and discrete mlps bit for bit, an mlp's box actions within a few ulps
+/// (tanh), with and without an offset, on arbitrary parameters and observations.
+#[test]
+fn the_python_policy_acts_as_the_rust_policy_class() {
+    use pegasus_core::{ActionSpace, PolicyClass, PolicyKind};
+    let Some(python) = python() else { return };
+    let package = Path::new(env!("CARGO_MANIFEST_DIR")).join("python");
+    // Arbitrary doubles in [-2, 2) from a 64-bit LCG (JSON carries them exactly).
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut draw = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+    };
+    let box_of = |n: usize| ActionSpace::Continuous {
+        low: vec![-1.5; n],
+        high: vec![1.0; n],
+    };
+    let cases = [
+        (
+            PolicyKind::Linear,
+            4,
+            ActionSpace::Discrete(2),
+            true,
+            vec![],
+        ),
+        (
+            PolicyKind::Linear,
+            6,
+            ActionSpace::Discrete(3),
+            false,
+            vec![],
+        ),
+        (PolicyKind::Linear, 3, box_of(2), true, vec![]),
+        (
+            PolicyKind::Mlp,
+            4,
+            ActionSpace::Discrete(2),
+            true,
+            vec![5, 3],
+        ),
+        (PolicyKind::Mlp, 3, box_of(2), true, vec![4]),
+    ];
+    let mut requests = Vec::new();
+    let mut expected = Vec::new();
+    for (kind, obs, actions, bias, hidden) in cases {
+        let class = PolicyClass::new(kind, obs, actions.clone(), bias)
+            .and_then(|c| c.with_hidden(&hidden))
+            .expect("a class");
+        let theta: Vec<f64> = (0..class.param_count()).map(|_| draw()).collect();
+        let xs: Vec<Vec<f64>> = (0..40)
+            .map(|_| (0..obs).map(|_| draw()).collect())
+            .collect();
+        let mut z = vec![0.0; class.scratch_len()];
+        let mut action = vec![0.0; actions.dim()];
+        let acts: Vec<Vec<f64>> = xs
+            .iter()
+            .map(|x| {
+                class.act::<f64>(&theta, x, &[], &mut z, &mut action);
+                action.clone()
+            })
+            .collect();
+        let space = match &actions {
+            ActionSpace::Discrete(n) => serde_json::json!({"discrete": n}),
+            ActionSpace::Continuous { low, high } => {
+                serde_json::json!({"box": {"low": low, "high": high}})
+            }
+        };
+        let kind = if kind == PolicyKind::Mlp {
+            "mlp"
+        } else {
+            "linear"
+        };
+        requests.push(serde_json::json!({
+            "spec": {"kind": kind, "bias": bias, "hidden": hidden},
+            "observation_dim": obs, "actions": space, "theta": theta, "xs": xs,
+        }));
+        expected.push(acts);
+    }
+    let script = "import json, sys\n\
+        from pegasus.gym.policy import Policy\n\
+        out = []\n\
+        for c in json.load(sys.stdin):\n\
+        \x20   p = Policy(c['spec'], c['observation_dim'], c['actions'])\n\
+        \x20   acts = [p.act(c['theta'], x) for x in c['xs']]\n\
+        \x20   out.append([[float(a)] if not isinstance(a, list) else a for a in acts])\n\
+        print(json.dumps(out))\n";
+    let mut child = Command::new(&python)
+        .args(["-c", script])
+        .env("PYTHONPATH", &package)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("run python");
+    use std::io::Write as _;
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(serde_json::to_string(&requests).expect("json").as_bytes())
+        .expect("write the cases");
+    let output = child.wait_with_output().expect("python's actions");
+    let theirs: Vec<Vec<Vec<f64>>> = serde_json::from_slice(&output.stdout).expect("actions");
+    // Ulps apart (the numbers here are finite and of one sign when close).
+    let ulps = |a: f64, b: f64| (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs();
+    for (case, (ours, theirs)) in expected.iter().zip(&theirs).enumerate() {
+        // The worker's mlp squashes with Python's math.tanh (the platform libm's), Rust
+        // with pegasus-lanes' own, within a few ulps of each other: a box action of an
+        // mlp may differ in its last bits (docs/gymnasium.md). Everything else is exact.
+        let tolerance = if case == 4 { MLP_BOX_ULPS } else { 0 };
+        for (x, (a, b)) in ours.iter().zip(theirs).enumerate() {
+            let worst = a
+                .iter()
+                .zip(b)
+                .map(|(&a, &b)| ulps(a, b))
+                .max()
+                .unwrap_or(0);
+            assert!(
+                a.len() == b.len() && worst <= tolerance,
+                "case {case}, observation {x}: Rust {a:?}, Python {b:?} ({worst} ulps apart)"
+            );
+        }
+    }
+}
+
+/// How far apart the Python and Rust mlp's box actions may be, in ulps: tanh within 3
+/// ulps of glibc's on each side, grown by the output layer's sum.
+const MLP_BOX_ULPS: u64 = 16;
+
+/// Everything the Python worker mirrors of the farm protocol, from Rust's own types
+/// and constants, in the shape of `pegasus.gym.protocol.layouts()`.
+fn protocol_as_rust_has_it() -> serde_json::Value {
+    use pegasus_farm::protocol::{self as p, Assignment, RequestHeader, ResultHeader, TaskHeader};
+    use serde_json::json;
+    use std::mem::{align_of, offset_of, size_of};
+
+    /// The size of the field a projection reads.
+    fn size_of_field<T, F>(_: impl Fn(&T) -> &F) -> usize {
+        size_of::<F>()
+    }
+    let type_names = p::type_names();
+    let type_name = |header: &str| {
+        let found = type_names.iter().find(|(name, _)| *name == header);
+        found.map(|(_, type_name)| *type_name)
+    };
+    macro_rules! structure {
+        ($t:ident, [$($f:ident),*]) => {
+            json!({
+                "size": size_of::<$t>(),
+                "align": align_of::<$t>(),
+                "type_name": type_name(stringify!($t)),
+                "fields": {$(stringify!($f): [offset_of!($t, $f), size_of_field(|h: &$t| &h.$f)]),*},
+            })
+        };
+    }
+    json!({
+        "structures": {
+            "TaskHeader": structure!(TaskHeader,
+                [version, reserved, run_id, spin_nanos, noise_budget]),
+            "Assignment": structure!(Assignment,
+                [slot, flags, start, end]),
+            "RequestHeader": structure!(RequestHeader,
+                [version, kind, run_id, request_id, batch_id, seed, split, assignment_count,
+                 scenario_count, candidates, dim, piece_level, reserved, assignments]),
+            "ResultHeader": structure!(ResultHeader,
+                [version, kind, run_id, slot, pid, request_id, batch_id, start, end, rows,
+                 steps, compute_nanos, dim, probe, node_id, message_len, message]),
+        },
+        "request_kinds": {
+            "EVALUATE": p::RequestKind::Evaluate as u32,
+            "STOP": p::RequestKind::Stop as u32,
+            "STATISTICS": p::RequestKind::Statistics as u32,
+        },
+        "result_kinds": {
+            "READY": p::ResultKind::Ready as u32,
+            "HEARTBEAT": p::ResultKind::Heartbeat as u32,
+            "ERROR": p::ResultKind::Error as u32,
+            "JOINED": p::ResultKind::Joined as u32,
+            "RAW_PAYOFFS": p::ResultKind::RawPayoffs as u32,
+            "RAW_STATISTICS": p::ResultKind::RawStatistics as u32,
+        },
+        "splits": {
+            "TRAINING": split_of(pegasus_core::ScenarioSet::training(1, 1)),
+            "HELDOUT": split_of(pegasus_core::ScenarioSet::heldout(1, 1)),
+        },
+        "services": {
+            "TASK": p::TASK,
+            "REQUESTS": p::REQUESTS,
+            "RESULTS": p::RESULTS,
+            "WAKE_WORKERS": p::WAKE_WORKERS,
+            "WAKE_COORDINATOR": p::WAKE_COORDINATOR,
+        },
+        "constants": {
+            "PROTOCOL_VERSION": p::PROTOCOL_VERSION,
+            "MAX_ASSIGNMENTS": p::MAX_ASSIGNMENTS,
+            "MAX_MESSAGE": p::MAX_MESSAGE,
+            "MAX_PIECE_LEVEL": pegasus_core::reduction::MAX_PIECE_LEVEL,
+            "PROBE_SEED": p::PROBE_SEED,
+            "REVOKE": p::REVOKE,
+        },
+    })
+}
+
+/// The wire value of a scenario set's split, as the coordinator writes it.
+fn split_of(scenarios: pegasus_core::ScenarioSet) -> u32 {
+    let mut header = pegasus_farm::protocol::RequestHeader::default();
+    header.set_scenarios(&scenarios);
+    header.split
 }
 
 fn training_args(out: &str, python: &Path, workers: &str) -> Vec<String> {

@@ -29,24 +29,21 @@ impl Quantity {
         }
     }
 
-    /// Computes the rows of the scenarios `range` into `out` (`rows × range.len()`),
+    /// Computes the rows of the scenarios of `request.range` into `request.out`,
     /// calling `after_scenario` as each is done; returns the steps simulated.
-    #[allow(clippy::too_many_arguments)]
-    pub fn compute(
-        self,
-        task: &Task,
-        scenarios: &ScenarioSet,
-        thetas: &[f64],
-        range: Range<usize>,
-        cache: &mut crate::NoiseCache,
-        out: &mut [f64],
-        after_scenario: &mut dyn FnMut(),
-    ) -> u64 {
+    pub fn compute(self, request: crate::BatchRange<'_>) -> u64 {
         match self {
-            Quantity::Payoffs => {
-                task.payoffs_reporting(scenarios, thetas, range, cache, out, after_scenario)
-            }
+            Quantity::Payoffs => request.task.environment().payoffs(request),
             Quantity::ObservationStatistics => {
+                let crate::BatchRange {
+                    task,
+                    scenarios,
+                    thetas,
+                    range,
+                    out,
+                    after_scenario,
+                    ..
+                } = request;
                 task.observation_statistics(scenarios, thetas, range, out, after_scenario);
                 0
             }

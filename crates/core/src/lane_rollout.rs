@@ -15,7 +15,7 @@ use crate::policy::{PolicyClass, StepView};
 use crate::rollout::{Episode, Horizon};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
 use crate::simulator::{LaneSimulator, Payoff, Simulator};
-use crate::task::{Environment, PayoffRequest, Task, episodes_of};
+use crate::task::{BatchRange, Environment, Task, episodes_of};
 
 /// A [`LaneSimulator`] whose payoffs the lane kernel computes, with the lanes of
 /// [`Task::isa`]. The environment builders wrap every simulator that has lanes.
@@ -30,7 +30,7 @@ impl<S: LaneSimulator + 'static> Environment for InLanes<S> {
         true
     }
 
-    fn payoffs(&self, request: PayoffRequest<'_>) -> u64 {
+    fn payoffs(&self, request: BatchRange<'_>) -> u64 {
         let isa = request.task.isa();
         pegasus_lanes::dispatch(
             isa,
@@ -59,7 +59,7 @@ impl<S: LaneSimulator + 'static> Environment for InLanes<S> {
 /// [`dispatch`]: pegasus_lanes::dispatch
 struct LanePayoffs<'s, 'r, S> {
     sim: &'s S,
-    request: PayoffRequest<'r>,
+    request: BatchRange<'r>,
 }
 
 impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
@@ -70,7 +70,7 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
         let LanePayoffs {
             sim,
             request:
-                PayoffRequest {
+                BatchRange {
                     task,
                     scenarios,
                     thetas,

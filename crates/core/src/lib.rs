@@ -100,4 +100,4 @@ pub use simulator::{
 pub use spec::{PolicySpec, SpecError, TaskSpec};
 pub use statistics::ObservationStatistics;
 pub use stop::{CleanupGuard, cleanup_pending, request_stop, stop_requested, take_stop};
-pub use task::{Environment, NoiseCache, PayoffRequest, Task, TaskError};
+pub use task::{BatchRange, Environment, NoiseCache, Task, TaskError};

@@ -27,7 +27,7 @@ pub trait Environment: Send + Sync {
     /// its range, candidate-major (`out[c · range.len() + (j − range.start)]`),
     /// calling `after_scenario` once per scenario. Returns the steps simulated. See
     /// [`Task::payoffs`].
-    fn payoffs(&self, request: PayoffRequest<'_>) -> u64;
+    fn payoffs(&self, request: BatchRange<'_>) -> u64;
 
     /// Runs θ on each scenario of `range`, showing every step to `on_step` (with the
     /// scenario index) and every finished episode to `on_episode`.
@@ -47,7 +47,7 @@ impl<S: Simulator + 'static> Environment for S {
         self
     }
 
-    fn payoffs(&self, request: PayoffRequest<'_>) -> u64 {
+    fn payoffs(&self, request: BatchRange<'_>) -> u64 {
         payoffs_of(self, request)
     }
 
@@ -289,6 +289,11 @@ impl Task {
         )
     }
 
+    /// The environment, whose payoff kernel computes a batch.
+    pub(crate) fn environment(&self) -> &dyn Environment {
+        self.env.as_ref()
+    }
+
     /// [`Task::payoffs`], calling `after_scenario` each time a scenario's rollouts are
     /// done (a worker sends heartbeats from it while it computes).
     pub fn payoffs_reporting(
@@ -300,7 +305,7 @@ impl Task {
         out: &mut [f64],
         after_scenario: &mut dyn FnMut(),
     ) -> u64 {
-        self.env.payoffs(PayoffRequest {
+        self.env.payoffs(BatchRange {
             task: self,
             scenarios,
             thetas,
@@ -312,9 +317,10 @@ impl Task {
     }
 }
 
-/// One request for payoffs: the candidates of a batch on a range of scenarios, and
-/// where the payoffs go. What [`Environment::payoffs`] computes, scalar or in lanes.
-pub struct PayoffRequest<'a> {
+/// A batch's candidates on a range of scenarios, and where their rows go: what
+/// [`Environment::payoffs`] computes (scalar or in lanes), and what a backend hands
+/// [`crate::Quantity::compute`].
+pub struct BatchRange<'a> {
     /// The task: its policy class, horizon and instruction set.
     pub task: &'a Task,
     /// The scenario set the range indexes.
@@ -323,16 +329,16 @@ pub struct PayoffRequest<'a> {
     pub thetas: &'a [f64],
     /// The scenarios to run.
     pub range: Range<usize>,
-    /// Noise kept between batches.
+    /// Noise kept between batches (payoffs only).
     pub cache: &'a mut NoiseCache,
-    /// `K × range.len()` payoffs, candidate-major.
+    /// `rows × range.len()` numbers, row-major: for payoffs, `K` rows, candidate-major.
     pub out: &'a mut [f64],
     /// Called as each scenario's rollouts are done.
     pub after_scenario: &'a mut dyn FnMut(),
 }
 
-fn payoffs_of<S: Simulator>(sim: &S, request: PayoffRequest<'_>) -> u64 {
-    let PayoffRequest {
+fn payoffs_of<S: Simulator>(sim: &S, request: BatchRange<'_>) -> u64 {
+    let BatchRange {
         task,
         scenarios,
         thetas,

@@ -536,13 +536,8 @@ impl Farm {
 
     /// One batch through the workers: the `rows` numbers of every scenario of `range`
     /// (a batch's payoffs, or one candidate's observation statistics), computed piece
-    /// by piece and merged into `into`; returns the steps simulated.
-    ///
-    /// Every ready worker is dealt its share of the pieces; whenever one has none
-    /// left, it takes over the back half of the unstarted pieces of the one with the
-    /// most (a request that revokes them from that worker and gives them to it). The
-    /// pieces of a worker that dies or hangs go to the others.
-    #[allow(clippy::too_many_arguments)]
+    /// by piece and merged into `into`; returns the steps simulated. [`Round`] deals
+    /// the pieces; this loop publishes, collects, finds the dead and waits.
     fn run_batch(
         &mut self,
         kind: RequestKind,
@@ -552,156 +547,67 @@ impl Farm {
         range: Range<u64>,
         into: &mut TreeMerger,
     ) -> Result<u64, FarmError> {
-        let expected = match kind {
-            RequestKind::Statistics => ResultKind::Statistics,
-            _ => ResultKind::Payoffs,
-        };
-        let m = scenarios.count as u64;
         self.stats.batches += 1;
-        let batch_id = self.stats.batches;
         let started = Instant::now();
         self.stats.bytes = 0;
-        let mut slots: Vec<u32> = self.ready_slots();
-        let level = piece_level(&range, m, slots.len());
-        let all = pieces(&range, level);
-        let mut queues = PieceQueues::new(all.clone(), slots.len().max(1));
-        let mut orphaned = Vec::new();
-        if slots.is_empty() {
-            slots.push(u32::MAX); // nobody: everything waits for a worker to be ready
-            orphaned = queues.take_all(0);
-        }
-        let mut done = vec![false; (all.end - all.start) as usize];
-        let mut left = done.len();
-        let mut steps = 0u64;
-        let mut computing: HashMap<u32, Duration> = HashMap::new();
-        let grid = Grid {
-            level,
-            m,
-            end: range.end,
-        };
-        let mut outgoing: Vec<Assignment> = (0..slots.len())
-            .filter(|&w| slots[w] != u32::MAX)
-            .flat_map(|w| {
-                let (slot, grid) = (slots[w], &grid);
-                queues.queue(w).map(move |p| grid.assignment(slot, 0, p))
-            })
-            .collect();
-        self.heard_now(&slots);
-        let spin = self.options.spin;
+        let mut round = Round::deal(
+            kind,
+            self.stats.batches,
+            rows,
+            scenarios,
+            &range,
+            self.ready_slots(),
+        );
+        self.heard_now(&round.slots);
         loop {
-            if !outgoing.is_empty() {
-                let chunks: Vec<Vec<Assignment>> = outgoing
-                    .chunks(MAX_ASSIGNMENTS)
-                    .map(<[_]>::to_vec)
-                    .collect();
-                for chunk in chunks {
-                    self.publish(kind, batch_id, level, scenarios, thetas, &chunk)?;
+            if !round.outgoing.is_empty() {
+                let outgoing = std::mem::take(&mut round.outgoing);
+                for chunk in outgoing.chunks(MAX_ASSIGNMENTS) {
+                    let (batch_id, level) = (round.expected.batch_id, round.expected.grid.level);
+                    self.publish(kind, batch_id, level, scenarios, thetas, chunk)?;
                 }
-                outgoing.clear();
             }
-            let mut deliver = |kind: ResultKind,
-                               header: &ResultHeader,
-                               numbers: &[f64]|
-             -> Result<(), FarmError> {
-                let Some((piece, cells)) =
-                    accept(expected, kind, batch_id, rows, &grid, &all, header, numbers)?
-                else {
-                    return Ok(()); // a stray result of another batch or kind
-                };
-                let seen = &mut done[(piece - all.start) as usize];
-                if *seen {
-                    return Ok(()); // computed twice (taken over as it finished)
-                }
-                *seen = true;
-                left -= 1;
-                into.insert(
-                    NodeId {
-                        level,
-                        index: piece,
-                    },
-                    cells,
-                )
-                .map_err(|e| FarmError::Worker {
-                    slot: header.slot,
-                    message: e.to_string(),
-                })?;
-                queues.complete(piece);
-                steps += header.steps;
-                *computing.entry(header.slot).or_default() +=
-                    Duration::from_nanos(header.compute_nanos);
-                Ok(())
+            let mut deliver = |kind: ResultKind, header: &ResultHeader, numbers: &[f64]| {
+                round.deliver(kind, header, numbers, into)
             };
             self.drain(&mut deliver)?;
-            if left == 0 {
+            if round.left == 0 {
                 break;
             }
             // Workers that became ready during the batch join it.
-            for slot in self.ready_slots() {
-                if !slots.contains(&slot) {
-                    slots.push(slot);
-                    queues.add_worker();
-                }
-            }
+            round.admit(&self.ready_slots());
             // A batch brings ~8 results per worker: looking for dead workers (a
             // waitpid each) after every one would cost O(W²) a batch; once a tick
             // finds a death just as soon as the loop would block for one.
             if self.last_reap.elapsed() >= TICK {
                 self.last_reap = Instant::now();
-                let busy: Vec<u32> = (0..slots.len())
-                    .filter(|&w| queues.remaining(w) > 0)
-                    .map(|w| slots[w])
-                    .collect();
-                for slot in self.reap(&busy)? {
-                    if let Some(w) = slots.iter().position(|&s| s == slot) {
-                        orphaned.extend(queues.take_all(w));
-                        slots[w] = u32::MAX;
-                    }
+                for slot in self.reap(&round.busy())? {
+                    round.lose(slot);
                 }
             }
-            let live: Vec<usize> = (0..slots.len()).filter(|&w| slots[w] != u32::MAX).collect();
-            if !live.is_empty() {
-                for orphan in orphaned.drain(..) {
-                    let count = (orphan.end - orphan.start) as usize;
-                    for (&w, share) in live.iter().zip(slices(count, live.len())) {
-                        let share =
-                            orphan.start + share.start as u64..orphan.start + share.end as u64;
-                        outgoing.push(grid.assignment(slots[w], 0, &share));
-                        queues.give(w, share);
-                    }
-                    self.stats.recoveries += 1;
-                }
-                for &thief in &live {
-                    if queues.remaining(thief) > 0 {
-                        continue;
-                    }
-                    let Some(steal) = queues.steal(thief, true) else {
-                        continue;
-                    };
-                    outgoing.push(grid.assignment(slots[steal.victim], REVOKE, &steal.pieces));
-                    outgoing.push(grid.assignment(slots[thief], 0, &steal.pieces));
-                }
-                let given: Vec<u32> = outgoing.iter().map(|a| a.slot).collect();
+            if round.redistribute(&mut self.stats.recoveries) {
+                let given: Vec<u32> = round.outgoing.iter().map(|a| a.slot).collect();
                 self.heard_now(&given);
             }
             if let Some(signal) = pegasus_core::stop_requested() {
                 // A request of a batch of its own with nothing in it: every worker drops
                 // what it still had of this one after its current piece, and waits.
                 self.stats.batches += 1;
-                let cancel = self.stats.batches;
+                let (cancel, level) = (self.stats.batches, round.expected.grid.level);
                 let _ = self.publish(kind, cancel, level, scenarios, thetas, &[]);
                 return Err(FarmError::Interrupted(signal));
             }
-            if outgoing.is_empty() {
+            if round.outgoing.is_empty() {
                 let arrived = || self.results.has_samples().unwrap_or(true);
-                spin_then_block(&self.woken, spin, TICK, arrived)?;
+                spin_then_block(&self.woken, self.options.spin, TICK, arrived)?;
             }
         }
         self.stats.last_timing = BatchTiming {
             wall: started.elapsed(),
-            compute: computing.values().copied().max().unwrap_or_default(),
+            compute: round.computing.values().copied().max().unwrap_or_default(),
             bytes: self.stats.bytes,
         };
-        Ok(steps)
+        Ok(round.steps)
     }
 
     /// Slots of the workers that are ready, in slot order.
@@ -746,20 +652,207 @@ impl Grid {
     }
 }
 
-/// The piece and cells a result of `kind` carries: `None` for a stray one (another
-/// batch or kind), an error for one of this batch that does not fit it (a piece off
-/// the grid, the wrong number of rows or numbers, numbers that are no cells).
-#[allow(clippy::too_many_arguments)]
-fn accept(
-    expected: ResultKind,
+/// One batch on the workers: which pieces each worker holds, which are done, and
+/// the assignments still to publish.
+///
+/// Every ready worker is dealt its share of the pieces; whenever one has none left,
+/// it takes over the back half of the unstarted pieces of the one with the most (a
+/// request that revokes them from that worker and gives them to it). The pieces of a
+/// worker that dies or hangs go to the others.
+struct Round {
+    expected: Expected,
+    /// The slot of each queue (`u32::MAX`: a lost worker's, or nobody's yet).
+    slots: Vec<u32>,
+    queues: PieceQueues,
+    /// Pieces of lost workers, to deal again.
+    orphaned: Vec<Range<u64>>,
+    done: Vec<bool>,
+    left: usize,
+    steps: u64,
+    computing: HashMap<u32, Duration>,
+    outgoing: Vec<Assignment>,
+}
+
+impl Round {
+    /// Deals the batch's pieces among the workers of `slots`.
+    fn deal(
+        kind: RequestKind,
+        batch_id: u64,
+        rows: usize,
+        scenarios: &ScenarioSet,
+        range: &Range<u64>,
+        mut slots: Vec<u32>,
+    ) -> Round {
+        let m = scenarios.count as u64;
+        let level = piece_level(range, m, slots.len());
+        let all = pieces(range, level);
+        let mut queues = PieceQueues::new(all.clone(), slots.len().max(1));
+        let mut orphaned = Vec::new();
+        if slots.is_empty() {
+            slots.push(u32::MAX); // nobody: everything waits for a worker to be ready
+            orphaned = queues.take_all(0);
+        }
+        let grid = Grid {
+            level,
+            m,
+            end: range.end,
+        };
+        let outgoing: Vec<Assignment> = (0..slots.len())
+            .filter(|&w| slots[w] != u32::MAX)
+            .flat_map(|w| {
+                let (slot, grid) = (slots[w], &grid);
+                queues.queue(w).map(move |p| grid.assignment(slot, 0, p))
+            })
+            .collect();
+        let done = vec![false; (all.end - all.start) as usize];
+        Round {
+            expected: Expected {
+                kind: match kind {
+                    RequestKind::Statistics => ResultKind::Statistics,
+                    _ => ResultKind::Payoffs,
+                },
+                batch_id,
+                rows,
+                grid,
+                all,
+            },
+            left: done.len(),
+            done,
+            slots,
+            queues,
+            orphaned,
+            steps: 0,
+            computing: HashMap::new(),
+            outgoing,
+        }
+    }
+
+    /// Takes in one result: a piece of this batch, merged into `into` once.
+    fn deliver(
+        &mut self,
+        kind: ResultKind,
+        header: &ResultHeader,
+        numbers: &[f64],
+        into: &mut TreeMerger,
+    ) -> Result<(), FarmError> {
+        let Some((piece, cells)) = accept(&self.expected, kind, header, numbers)? else {
+            return Ok(()); // a stray result of another batch or kind
+        };
+        let seen = &mut self.done[(piece - self.expected.all.start) as usize];
+        if *seen {
+            return Ok(()); // computed twice (taken over as it finished)
+        }
+        *seen = true;
+        self.left -= 1;
+        let level = self.expected.grid.level;
+        into.insert(
+            NodeId {
+                level,
+                index: piece,
+            },
+            cells,
+        )
+        .map_err(|e| FarmError::Worker {
+            slot: header.slot,
+            message: e.to_string(),
+        })?;
+        self.queues.complete(piece);
+        self.steps += header.steps;
+        *self.computing.entry(header.slot).or_default() +=
+            Duration::from_nanos(header.compute_nanos);
+        Ok(())
+    }
+
+    /// Gives a queue to each of `ready` that has none yet.
+    fn admit(&mut self, ready: &[u32]) {
+        for &slot in ready {
+            if !self.slots.contains(&slot) {
+                self.slots.push(slot);
+                self.queues.add_worker();
+            }
+        }
+    }
+
+    /// The slots that still hold pieces.
+    fn busy(&self) -> Vec<u32> {
+        (0..self.slots.len())
+            .filter(|&w| self.queues.remaining(w) > 0)
+            .map(|w| self.slots[w])
+            .collect()
+    }
+
+    /// Takes the pieces of a worker that died, to deal again.
+    fn lose(&mut self, slot: u32) {
+        if let Some(w) = self.slots.iter().position(|&s| s == slot) {
+            self.orphaned.extend(self.queues.take_all(w));
+            self.slots[w] = u32::MAX;
+        }
+    }
+
+    /// Deals the orphaned pieces among the live workers, and lets each idle one take
+    /// over the back half of the busiest one's unstarted pieces. Returns whether any
+    /// worker lives (and so whether the assignments went anywhere).
+    fn redistribute(&mut self, recoveries: &mut u64) -> bool {
+        let live: Vec<usize> = (0..self.slots.len())
+            .filter(|&w| self.slots[w] != u32::MAX)
+            .collect();
+        if live.is_empty() {
+            return false;
+        }
+        let grid = &self.expected.grid;
+        for orphan in self.orphaned.drain(..) {
+            let count = (orphan.end - orphan.start) as usize;
+            for (&w, share) in live.iter().zip(slices(count, live.len())) {
+                let share = orphan.start + share.start as u64..orphan.start + share.end as u64;
+                self.outgoing
+                    .push(grid.assignment(self.slots[w], 0, &share));
+                self.queues.give(w, share);
+            }
+            *recoveries += 1;
+        }
+        for &thief in &live {
+            if self.queues.remaining(thief) > 0 {
+                continue;
+            }
+            let Some(steal) = self.queues.steal(thief, true) else {
+                continue;
+            };
+            let (victim, thief) = (self.slots[steal.victim], self.slots[thief]);
+            self.outgoing
+                .push(grid.assignment(victim, REVOKE, &steal.pieces));
+            self.outgoing.push(grid.assignment(thief, 0, &steal.pieces));
+        }
+        true
+    }
+}
+
+/// What the results of one batch must be: their kind, the batch, their rows, and the
+/// piece grid they fall on.
+struct Expected {
     kind: ResultKind,
     batch_id: u64,
     rows: usize,
-    grid: &Grid,
-    all: &Range<u64>,
+    grid: Grid,
+    /// The batch's pieces.
+    all: Range<u64>,
+}
+
+/// The piece and cells a result of `kind` carries: `None` for a stray one (another
+/// batch or kind), an error for one of this batch that does not fit it (a piece off
+/// the grid, the wrong number of rows or numbers, numbers that are no cells).
+fn accept(
+    expected: &Expected,
+    kind: ResultKind,
     header: &ResultHeader,
     numbers: &[f64],
 ) -> Result<Option<(u64, Vec<Cell>)>, FarmError> {
+    let Expected {
+        kind: expected,
+        batch_id,
+        rows,
+        ref grid,
+        ref all,
+    } = *expected;
     let raw = match (expected, kind) {
         (ResultKind::Payoffs, ResultKind::RawPayoffs)
         | (ResultKind::Statistics, ResultKind::RawStatistics) => true,
@@ -901,7 +994,8 @@ mod tests {
             let header = ResultHeader { start, end, batch_id: batch, rows: header_rows, ..ResultHeader::default() };
             let Ok(kind) = ResultKind::try_from(kind) else { return Ok(()) };
             let payload: Vec<f64> = (0..numbers).map(|i| if i % 4 == 2 { -1.0 } else { 0.5 }).collect();
-            if let Ok(Some((piece, cells))) = accept(ResultKind::Payoffs, kind, 1, rows, &grid, &all, &header, &payload) {
+            let expected = Expected { kind: ResultKind::Payoffs, batch_id: 1, rows, grid, all: all.clone() };
+            if let Ok(Some((piece, cells))) = accept(&expected, kind, &header, &payload) {
                 prop_assert!(all.contains(&piece));
                 prop_assert_eq!(cells.len(), rows);
                 let mut merger = TreeMerger::new(rows, m);

@@ -76,15 +76,15 @@ impl Evaluator for InProcess {
                 let span = span.start as usize..span.end as usize;
                 values.clear();
                 values.resize(rows * span.len(), 0.0);
-                steps += what.compute(
+                steps += what.compute(pegasus_core::BatchRange {
                     task,
                     scenarios,
                     thetas,
-                    span.clone(),
+                    range: span.clone(),
                     cache,
-                    &mut values,
-                    &mut || {},
-                );
+                    out: &mut values,
+                    after_scenario: &mut || {},
+                });
                 nodes.push((id, reduce(&values, rows, span.start as u64, id, m)));
             }
             (nodes, steps)

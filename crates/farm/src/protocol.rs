@@ -364,6 +364,23 @@ pub fn probe_payoffs(task: &pegasus_core::Task) -> [f64; 2] {
     payoffs
 }
 
+/// The type name iceoryx2 checks when a port opens a service, for each header: what
+/// a mirror in another language must declare (`python/pegasus/gym/protocol.py`).
+pub fn type_names() -> [(&'static str, &'static str); 4] {
+    // SAFETY: `type_name` returns the name its derive recorded, and nothing else.
+    unsafe {
+        [
+            ("TaskHeader", <TaskHeader as ZeroCopySend>::type_name()),
+            ("Assignment", <Assignment as ZeroCopySend>::type_name()),
+            (
+                "RequestHeader",
+                <RequestHeader as ZeroCopySend>::type_name(),
+            ),
+            ("ResultHeader", <ResultHeader as ZeroCopySend>::type_name()),
+        ]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -101,29 +101,81 @@ pub fn serve(options: &WorkerOptions) -> Result<(), FarmError> {
 fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
     die_with_parent(options.parent_pid)?;
     iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Fatal);
+    let (ports, task_subscriber) = Ports::open(options)?;
+    let outbox = Outbox {
+        results: &ports.results,
+        wake: &ports.wake_coordinator,
+        options,
+    };
+    let (task, settings) = join(&ports, task_subscriber, &outbox)?;
+    serve_requests(&ports, &outbox, &task, &settings)
+}
 
-    let space = RunSpace::join(&options.prefix, &options.root);
-    let config = space.config()?;
-    let name = NodeName::new(&format!("pegasus-worker-{}", options.slot))
-        .map_err(|e| FarmError::ipc("name the worker node", e))?;
-    let node = NodeBuilder::new()
-        .config(&config)
-        .name(&name)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| FarmError::ipc("create the worker node", e))?;
-    let services = Services::new(&node, None)?;
-    let task_subscriber = services
-        .task
-        .subscriber_builder()
-        .create()
-        .map_err(|e| FarmError::ipc("subscribe to the task", e))?;
-    let requests = services
-        .requests
-        .subscriber_builder()
-        .create()
-        .map_err(|e| FarmError::ipc("subscribe to requests", e))?;
-    let results = services
+/// A worker's iceoryx2 ports in its coordinator's namespace. Fields drop in order:
+/// the ports before the services and the node they belong to.
+struct Ports {
+    requests: Subscriber<ipc::Service, [f64], RequestHeader>,
+    results: ResultPublisher,
+    wake_coordinator: Notifier<ipc::Service>,
+    woken: Listener<ipc::Service>,
+    _services: Services,
+    node: Node<ipc::Service>,
+}
+
+type TaskSubscriber = Subscriber<ipc::Service, [u8], TaskHeader>;
+
+impl Ports {
+    /// Opens the node and every port; the task's subscriber apart, as it is dropped
+    /// once the task has arrived.
+    fn open(options: &WorkerOptions) -> Result<(Ports, TaskSubscriber), FarmError> {
+        let space = RunSpace::join(&options.prefix, &options.root);
+        let config = space.config()?;
+        let name = NodeName::new(&format!("pegasus-worker-{}", options.slot))
+            .map_err(|e| FarmError::ipc("name the worker node", e))?;
+        let node = NodeBuilder::new()
+            .config(&config)
+            .name(&name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| FarmError::ipc("create the worker node", e))?;
+        let services = Services::new(&node, None)?;
+        let task_subscriber = services
+            .task
+            .subscriber_builder()
+            .create()
+            .map_err(|e| FarmError::ipc("subscribe to the task", e))?;
+        let requests = services
+            .requests
+            .subscriber_builder()
+            .create()
+            .map_err(|e| FarmError::ipc("subscribe to requests", e))?;
+        let results = results_publisher(&services)?;
+        let wake_coordinator = services
+            .wake_coordinator
+            .notifier_builder()
+            .create()
+            .map_err(|e| FarmError::ipc("notify the coordinator", e))?;
+        let woken = services
+            .wake_workers
+            .listener_builder()
+            .create()
+            .map_err(|e| FarmError::ipc("listen for requests", e))?;
+        let ports = Ports {
+            requests,
+            results,
+            wake_coordinator,
+            woken,
+            _services: services,
+            node,
+        };
+        Ok((ports, task_subscriber))
+    }
+}
+
+/// The results' publisher: slices that grow by powers of two, and sends that retry
+/// until delivered, but give up when the coordinator cannot be reached.
+fn results_publisher(services: &Services) -> Result<ResultPublisher, FarmError> {
+    services
         .results
         .publisher_builder()
         .initial_max_slice_len(1)
@@ -140,29 +192,23 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
             }
         })
         .create()
-        .map_err(|e| FarmError::ipc("publish results", e))?;
-    let wake_coordinator = services
-        .wake_coordinator
-        .notifier_builder()
-        .create()
-        .map_err(|e| FarmError::ipc("notify the coordinator", e))?;
-    let woken = services
-        .wake_workers
-        .listener_builder()
-        .create()
-        .map_err(|e| FarmError::ipc("listen for requests", e))?;
+        .map_err(|e| FarmError::ipc("publish results", e))
+}
 
-    let outbox = Outbox {
-        results: &results,
-        wake: &wake_coordinator,
-        options,
-    };
+/// Joins the run: announces the worker, receives the task (a task it cannot build
+/// is reported to the coordinator), and reports ready with its probe payoffs.
+fn join(
+    ports: &Ports,
+    task_subscriber: TaskSubscriber,
+    outbox: &Outbox<'_>,
+) -> Result<(Task, TaskHeader), FarmError> {
+    let options = outbox.options;
     let mut joined = outbox.header(ResultKind::Joined);
     joined.version = options.announce_version;
-    joined.node_id = node.id().value();
+    joined.node_id = ports.node.id().value();
     outbox.send_header(joined)?;
 
-    let (task, settings) = match receive_task(&task_subscriber, &woken, options) {
+    let (task, settings) = match receive_task(&task_subscriber, &ports.woken, options) {
         Ok(received) => received,
         Err(FarmError::Worker { message, .. }) => {
             outbox.send_error(&message)?;
@@ -174,15 +220,26 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
         Err(e) => return Err(e),
     };
     drop(task_subscriber);
-    let spin = Duration::from_nanos(settings.spin_nanos);
 
     let mut ready = outbox.header(ResultKind::Ready);
     ready.version = options.announce_version;
     ready.dim = task.dim() as u64;
     ready.probe = probe_payoffs(&task);
-    ready.node_id = node.id().value();
+    ready.node_id = ports.node.id().value();
     outbox.send_numbers(ready, &interface(&task))?;
+    Ok((task, settings))
+}
 
+/// Serves requests until told to stop: takes every request that has arrived, then
+/// computes the next piece of the current batch, or waits.
+fn serve_requests(
+    ports: &Ports,
+    outbox: &Outbox<'_>,
+    task: &Task,
+    settings: &TaskHeader,
+) -> Result<(), FarmError> {
+    let options = outbox.options;
+    let spin = Duration::from_nanos(settings.spin_nanos);
     let mut cache = NoiseCache::new(usize::try_from(settings.noise_budget).unwrap_or(usize::MAX));
     let mut batch: Option<Batch> = None;
     let mut values = Vec::new();
@@ -191,77 +248,12 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
     let mut stop_at_first_piece =
         std::env::var(STOP_SLOT_VAR).is_ok_and(|s| s == options.slot.to_string());
     loop {
-        // Every request that has arrived first: a new batch, pieces taken over from
-        // others, or pieces taken away to be computed elsewhere.
-        while let Some(sample) = requests
-            .receive()
-            .map_err(|e| FarmError::ipc("receive a request", e))?
-        {
-            let header = *sample.user_header();
-            if header.run_id != options.run_id {
-                continue;
-            }
-            if header.version != PROTOCOL_VERSION {
-                let message = format!(
-                    "the coordinator speaks farm protocol {}, this worker {PROTOCOL_VERSION}",
-                    header.version
-                );
-                outbox.send_error(&message)?;
-                return Err(FarmError::Worker {
-                    slot: options.slot,
-                    message,
-                });
-            }
-            let checked = RequestKind::try_from(header.kind)
-                .map_err(|e| e.to_string())
-                .and_then(|kind| {
-                    let scenarios = header.scenarios().map_err(|e| e.to_string())?;
-                    check_request(kind, &header, sample.payload().len(), task.dim())?;
-                    Ok((kind, scenarios))
-                });
-            let (kind, scenarios) = match checked {
-                Ok(checked) => checked,
-                Err(message) => {
-                    outbox.send_error(&message)?;
-                    continue;
-                }
-            };
-            if kind == RequestKind::Stop {
-                return Ok(());
-            }
-            let what = match kind {
-                RequestKind::Statistics => Quantity::ObservationStatistics,
-                _ => Quantity::Payoffs,
-            };
-            let same_batch = batch
-                .as_ref()
-                .is_some_and(|b| b.header.batch_id == header.batch_id);
-            let mut queue = match batch.take() {
-                Some(b) if same_batch => b.queue,
-                _ => VecDeque::new(),
-            };
-            for a in header
-                .assignments()
-                .iter()
-                .filter(|a| a.slot == options.slot)
-            {
-                if a.flags & REVOKE != 0 {
-                    queue = without(queue, a.start..a.end);
-                } else {
-                    queue.push_back(a.start..a.end);
-                }
-            }
-            batch = Some(Batch {
-                what,
-                scenarios,
-                header,
-                sample,
-                queue,
-            });
+        if take_requests(&ports.requests, outbox, task, &mut batch)? == Told::Stop {
+            return Ok(());
         }
         let Some(current) = batch.as_mut().filter(|b| !b.queue.is_empty()) else {
-            let arrived = || requests.has_samples().unwrap_or(true);
-            if !spin_then_block(&woken, spin, IDLE_TICK, arrived)? {
+            let arrived = || ports.requests.has_samples().unwrap_or(true);
+            if !spin_then_block(&ports.woken, spin, IDLE_TICK, arrived)? {
                 exit_if_told(options);
                 parent_alive(options.parent_pid)?;
             }
@@ -273,11 +265,97 @@ fn serve_run(options: &WorkerOptions) -> Result<(), FarmError> {
             unsafe { libc::raise(libc::SIGSTOP) };
         }
         let started = Instant::now();
-        outbox.send(current, piece, &task, &mut cache, &mut values)?;
+        outbox.send(current, piece, task, &mut cache, &mut values)?;
         if half_speed {
             std::thread::sleep(started.elapsed());
         }
     }
+}
+
+/// Whether the coordinator said stop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Told {
+    Stop,
+    GoOn,
+}
+
+/// Takes every request that has arrived: a new batch, pieces taken over from others,
+/// or pieces taken away to be computed elsewhere. A request that does not fit is
+/// answered with an error and skipped; one of another protocol ends the worker.
+fn take_requests(
+    requests: &Subscriber<ipc::Service, [f64], RequestHeader>,
+    outbox: &Outbox<'_>,
+    task: &Task,
+    batch: &mut Option<Batch>,
+) -> Result<Told, FarmError> {
+    let options = outbox.options;
+    while let Some(sample) = requests
+        .receive()
+        .map_err(|e| FarmError::ipc("receive a request", e))?
+    {
+        let header = *sample.user_header();
+        if header.run_id != options.run_id {
+            continue;
+        }
+        if header.version != PROTOCOL_VERSION {
+            let message = format!(
+                "the coordinator speaks farm protocol {}, this worker {PROTOCOL_VERSION}",
+                header.version
+            );
+            outbox.send_error(&message)?;
+            return Err(FarmError::Worker {
+                slot: options.slot,
+                message,
+            });
+        }
+        let checked = RequestKind::try_from(header.kind)
+            .map_err(|e| e.to_string())
+            .and_then(|kind| {
+                let scenarios = header.scenarios().map_err(|e| e.to_string())?;
+                check_request(kind, &header, sample.payload().len(), task.dim())?;
+                Ok((kind, scenarios))
+            });
+        let (kind, scenarios) = match checked {
+            Ok(checked) => checked,
+            Err(message) => {
+                outbox.send_error(&message)?;
+                continue;
+            }
+        };
+        if kind == RequestKind::Stop {
+            return Ok(Told::Stop);
+        }
+        let what = match kind {
+            RequestKind::Statistics => Quantity::ObservationStatistics,
+            _ => Quantity::Payoffs,
+        };
+        let same_batch = batch
+            .as_ref()
+            .is_some_and(|b| b.header.batch_id == header.batch_id);
+        let mut queue = match batch.take() {
+            Some(b) if same_batch => b.queue,
+            _ => VecDeque::new(),
+        };
+        for a in header
+            .assignments()
+            .iter()
+            .filter(|a| a.slot == options.slot)
+        {
+            if a.flags & REVOKE != 0 {
+                queue = without(queue, a.start..a.end);
+            } else {
+                queue.push_back(a.start..a.end);
+            }
+        }
+        *batch = Some(Batch {
+            what,
+            scenarios,
+            header,
+            sample,
+            queue,
+        });
+    }
+    Ok(Told::GoOn)
 }
 
 /// The batch a worker is computing: its request (the candidates) and the scenario
@@ -494,15 +572,15 @@ impl Outbox<'_> {
                 }
             }
         };
-        let steps = batch.what.compute(
+        let steps = batch.what.compute(pegasus_core::BatchRange {
             task,
-            &batch.scenarios,
-            batch.sample.payload(),
-            span,
+            scenarios: &batch.scenarios,
+            thetas: batch.sample.payload(),
+            range: span,
             cache,
-            values,
-            &mut heartbeat,
-        );
+            out: values,
+            after_scenario: &mut heartbeat,
+        });
         if let Some(e) = beat_error {
             return Err(e);
         }

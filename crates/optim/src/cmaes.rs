@@ -372,13 +372,25 @@ impl CmaEs {
         }
 
         let delta = (1.0 - h) * k.c_c * (2.0 - k.c_c);
+        let sigma_factor = ((k.c_sigma / k.d_sigma) * (ps_norm / k.chi_n - 1.0)).exp();
+        self.adapt_covariance(&steps, delta);
+        self.sigma *= sigma_factor;
+        self.generation += 1;
+        self.after_generation(values[order[0]]);
+    }
+
+    /// The rank-one and rank-μ update of the covariance from the μ best steps;
+    /// `delta` makes up for the evolution path held back by `h_σ`.
+    fn adapt_covariance(&mut self, steps: &[Vec<f64>], delta: f64) {
+        let n = self.mean.len();
+        let k = &self.constants;
         let keep = 1.0 - k.c_1 - k.c_mu;
         for i in 0..n {
             for j in 0..n {
                 let rank_mu: f64 = k
                     .weights
                     .iter()
-                    .zip(&steps)
+                    .zip(steps)
                     .map(|(w, y)| w * y[i] * y[j])
                     .sum();
                 let c = &mut self.covariance[i * n + j];
@@ -386,10 +398,13 @@ impl CmaEs {
                     keep * *c + k.c_1 * (self.p_c[i] * self.p_c[j] + delta * *c) + k.c_mu * rank_mu;
             }
         }
-        self.sigma *= ((k.c_sigma / k.d_sigma) * (ps_norm / k.chi_n - 1.0)).exp();
-        self.generation += 1;
+    }
 
-        let best = values[order[0]];
+    /// Records the generation's best, and stops on a tiny step (`tol_x`), a flat run
+    /// of best values (`tol_fun`) or a covariance that cannot be decomposed.
+    fn after_generation(&mut self, best: f64) {
+        let n = self.mean.len();
+        let k = &self.constants;
         let window = 10 + (30.0 * n as f64 / k.lambda as f64).ceil() as usize;
         self.recent_best.push(best);
         if self.recent_best.len() > window {

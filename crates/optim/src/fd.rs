@@ -519,38 +519,9 @@ impl FiniteDifference {
         let check = Check::new("fd");
         let n = self.start.len();
         check.finite("start", &self.start)?;
-
-        let config = &self.config;
-        check.positive("config.rel_step", config.rel_step)?;
-        check.positive("config.initial_step", config.initial_step)?;
-        if !(config.armijo.is_finite() && (0.0..1.0).contains(&config.armijo)) {
-            return check.out_of_range("config.armijo", config.armijo, "in [0, 1)");
-        }
-        check.count("config.restarts", config.restarts)?;
-        self.random.validate(check, "random", config.seed)?;
-
-        check.point("x", &self.x, n)?;
-        if let Some(fx) = self.fx {
-            check.value("fx", fx)?;
-        }
-        if let Some(g) = &self.gradient {
-            check.point("gradient", g, n)?;
-        }
-        if let Some((x, g)) = &self.previous {
-            check.point("previous[0]", x, n)?;
-            check.point("previous[1]", g, n)?;
-        }
-        if let Some(h) = &self.inverse_hessian {
-            if !config.quasi_newton {
-                return check.inconsistent(
-                    "inverse_hessian",
-                    "is kept, but `config.quasi_newton` is false",
-                );
-            }
-            check.square("inverse_hessian", h, n)?;
-            check.symmetric("inverse_hessian", h, n)?;
-        }
-        let rungs = ladder(config.rel_step).len();
+        self.validate_config(&check)?;
+        self.validate_points(&check, n)?;
+        let rungs = ladder(self.config.rel_step).len();
         check.at_most(
             "rung",
             self.rung as u64,
@@ -564,17 +535,72 @@ impl FiniteDifference {
             "rungs on the ladder",
         )?;
         check.positive("radius", self.radius)?;
-        if let Some((point, value)) = &self.best {
-            check.point("best[0]", point, n)?;
-            check.finite_value("best[1]", *value)?;
-        }
         check.not_above(
             "restarts_done",
             self.restarts_done,
             "config.restarts",
-            config.restarts,
+            self.config.restarts,
         )?;
+        self.validate_phase(&check, n)?;
+        let largest_batch = (2 * n + 1).max(NEWTON_TRIALS.len() + GRADIENT_TRIALS);
+        check.at_most(
+            "pending",
+            self.pending as u64,
+            largest_batch as u64,
+            "batch (2n + 1 difference points, or the trials)",
+        )?;
+        check.text("note", &self.note)?;
+        if let Some(reason) = &self.converged {
+            check.text("converged", reason)?;
+        }
+        Ok(())
+    }
 
+    /// The settings and the random stream they seed.
+    fn validate_config(&self, check: &Check) -> Result<(), StateError> {
+        let config = &self.config;
+        check.positive("config.rel_step", config.rel_step)?;
+        check.positive("config.initial_step", config.initial_step)?;
+        if !(config.armijo.is_finite() && (0.0..1.0).contains(&config.armijo)) {
+            return check.out_of_range("config.armijo", config.armijo, "in [0, 1)");
+        }
+        check.count("config.restarts", config.restarts)?;
+        self.random.validate(*check, "random", config.seed)
+    }
+
+    /// Every point, gradient and direction of n entries, and the inverse Hessian.
+    fn validate_points(&self, check: &Check, n: usize) -> Result<(), StateError> {
+        check.point("x", &self.x, n)?;
+        if let Some(fx) = self.fx {
+            check.value("fx", fx)?;
+        }
+        if let Some(g) = &self.gradient {
+            check.point("gradient", g, n)?;
+        }
+        if let Some((x, g)) = &self.previous {
+            check.point("previous[0]", x, n)?;
+            check.point("previous[1]", g, n)?;
+        }
+        if let Some(h) = &self.inverse_hessian {
+            if !self.config.quasi_newton {
+                return check.inconsistent(
+                    "inverse_hessian",
+                    "is kept, but `config.quasi_newton` is false",
+                );
+            }
+            check.square("inverse_hessian", h, n)?;
+            check.symmetric("inverse_hessian", h, n)?;
+        }
+        if let Some((point, value)) = &self.best {
+            check.point("best[0]", point, n)?;
+            check.finite_value("best[1]", *value)?;
+        }
+        Ok(())
+    }
+
+    /// What the phase needs: a gradient phase keeps no gradient; a line search has a
+    /// nonzero, finite gradient and V̂(θ).
+    fn validate_phase(&self, check: &Check, n: usize) -> Result<(), StateError> {
         match &self.phase {
             Phase::Gradient => {
                 if self.gradient.is_some() {
@@ -616,17 +642,6 @@ impl FiniteDifference {
                     return check.inconsistent("fx", "is missing in the line-search phase");
                 }
             }
-        }
-        let largest_batch = (2 * n + 1).max(NEWTON_TRIALS.len() + GRADIENT_TRIALS);
-        check.at_most(
-            "pending",
-            self.pending as u64,
-            largest_batch as u64,
-            "batch (2n + 1 difference points, or the trials)",
-        )?;
-        check.text("note", &self.note)?;
-        if let Some(reason) = &self.converged {
-            check.text("converged", reason)?;
         }
         Ok(())
     }

@@ -291,7 +291,35 @@ impl NelderMead {
         let check = Check::new("nelder-mead");
         let n = self.start.len();
         check.finite("start", &self.start)?;
+        self.validate_config(&check, n)?;
+        check.length(
+            "simplex",
+            self.simplex.len(),
+            "vertices",
+            n + 1,
+            "n + 1 for the n parameters of `start`",
+        )?;
+        for (i, vertex) in self.simplex.iter().enumerate() {
+            check.point(&format!("simplex[{i}]"), vertex, n)?;
+        }
+        check.values("values", &self.values)?;
+        self.validate_phase(&check, n)?;
+        check.at_most(
+            "pending",
+            self.pending as u64,
+            (n + 1).max(2) as u64,
+            "batch (n + 1 vertices or 2 trials)",
+        )?;
+        self.validate_restarts(&check)?;
+        check.text("note", &self.note)?;
+        if let Some(reason) = &self.converged {
+            check.text("converged", reason)?;
+        }
+        Ok(())
+    }
 
+    /// The settings, and the coefficients they give for `n` parameters.
+    fn validate_config(&self, check: &Check, n: usize) -> Result<(), StateError> {
         let config = &self.config;
         check.positive("config.initial_step", config.initial_step)?;
         check.non_negative("config.x_tolerance", config.x_tolerance)?;
@@ -307,30 +335,31 @@ impl NelderMead {
                 ),
             );
         }
+        Ok(())
+    }
 
-        check.length(
-            "simplex",
-            self.simplex.len(),
-            "vertices",
-            n + 1,
-            "n + 1 for the n parameters of `start`",
-        )?;
-        for (i, vertex) in self.simplex.iter().enumerate() {
-            check.point(&format!("simplex[{i}]"), vertex, n)?;
+    /// One value per vertex, sorted best first (`why` says why they must be there).
+    fn validate_complete_values(
+        &self,
+        check: &Check,
+        n: usize,
+        why: &str,
+    ) -> Result<(), StateError> {
+        check.length("values", self.values.len(), "values", n + 1, why)?;
+        let sorted = self
+            .values
+            .windows(2)
+            .all(|w| w[0].total_cmp(&w[1]).is_ge());
+        if sorted {
+            Ok(())
+        } else {
+            check.inconsistent("values", "are not sorted best first")
         }
-        check.values("values", &self.values)?;
-        let complete = |why: &str| {
-            check.length("values", self.values.len(), "values", n + 1, why)?;
-            let sorted = self
-                .values
-                .windows(2)
-                .all(|w| w[0].total_cmp(&w[1]).is_ge());
-            if sorted {
-                Ok(())
-            } else {
-                check.inconsistent("values", "are not sorted best first")
-            }
-        };
+    }
+
+    /// The values the phase has measured, and the points it waits for.
+    fn validate_phase(&self, check: &Check, n: usize) -> Result<(), StateError> {
+        let complete = |why: &str| self.validate_complete_values(check, n, why);
         match &self.phase {
             Phase::Simplex { keep_best: false } => {
                 if !self.values.is_empty() {
@@ -378,17 +407,16 @@ impl NelderMead {
                 }
             }
         }
-        check.at_most(
-            "pending",
-            self.pending as u64,
-            (n + 1).max(2) as u64,
-            "batch (n + 1 vertices or 2 trials)",
-        )?;
+        Ok(())
+    }
+
+    /// The restarts within their budget, with the best value from before them.
+    fn validate_restarts(&self, check: &Check) -> Result<(), StateError> {
         check.not_above(
             "restarts_done",
             self.restarts_done,
             "config.restarts",
-            config.restarts,
+            self.config.restarts,
         )?;
         match self.best_before_restart {
             Some(best) => {
@@ -405,10 +433,6 @@ impl NelderMead {
                 );
             }
             None => {}
-        }
-        check.text("note", &self.note)?;
-        if let Some(reason) = &self.converged {
-            check.text("converged", reason)?;
         }
         Ok(())
     }

@@ -170,6 +170,8 @@ impl Objective {
     /// Builds the task and its evaluator. `program` and `program_args` start a farm's
     /// workers (this interpreter with `-m pegasus.farm_worker`, from Python).
     #[new]
+    // One parameter per keyword argument of Python's `Objective(...)`: pyo3 maps
+    // them by name, and a struct would not read as keywords on the Python side.
     #[allow(clippy::too_many_arguments)]
     #[pyo3(signature = (env, scenarios, seed, backend, workers, env_config, policy_kind,
         bias, hidden, horizon, discount, noise_memory_mib, python, program, program_args))]

@@ -1,8 +1,9 @@
 """The farm's messages, mirrored from ``crates/farm/src/protocol.rs``.
 
 Layouts are pinned on both sides: ``header_layouts_are_pinned`` in Rust, and the
-test suite compares these ctypes structures with Rust's sizes, alignments and
-offsets. iceoryx2 opens a service only if the type names, sizes and alignments
+test suite compares everything here with Rust's, field by field: each structure's
+size, alignment, type name and every field's offset and size, every kind, flag,
+split, service name and limit (``layouts()``). iceoryx2 opens a service only if the type names, sizes and alignments
 agree, so a drift is refused at once, not read wrongly.
 """
 
@@ -132,22 +133,60 @@ class ResultHeader(ctypes.Structure):
         self.message_len = len(data)
 
 
+def _fields(structure):
+    """{field: [offset, size]} of a ctypes structure, padding left out; the node id's
+    two halves as Rust's one ``u128``."""
+    fields = {}
+    for name, _ in structure._fields_:
+        if name.startswith("_"):
+            continue
+        field = getattr(structure, name)
+        fields[name] = [field.offset, field.size]
+    if "node_id_low" in fields:
+        low = fields.pop("node_id_low")
+        high = fields.pop("node_id_high")
+        fields["node_id"] = [low[0], low[1] + high[1]]
+    return fields
+
+
 def layouts():
-    """Sizes, alignments, the offsets the Rust test pins and the shared constants,
-    for the test suite."""
+    """Everything the two sides share, for the test suite to compare with Rust's:
+    each header's size, alignment, type name and every field's offset and size, the
+    message kinds, flags, splits, service names and limits."""
+    structures = {
+        s.__name__: {
+            "size": ctypes.sizeof(s),
+            "align": ctypes.alignment(s),
+            "type_name": s.type_name(),
+            "fields": _fields(s),
+        }
+        for s in (TaskHeader, Assignment, RequestHeader, ResultHeader)
+    }
     return {
-        "TaskHeader": [ctypes.sizeof(TaskHeader), ctypes.alignment(TaskHeader)],
-        "Assignment": [ctypes.sizeof(Assignment), ctypes.alignment(Assignment)],
-        "RequestHeader": [ctypes.sizeof(RequestHeader), ctypes.alignment(RequestHeader)],
-        "ResultHeader": [ctypes.sizeof(ResultHeader), ctypes.alignment(ResultHeader)],
-        "RequestHeader.piece_level": RequestHeader.piece_level.offset,
-        "RequestHeader.assignments": RequestHeader.assignments.offset,
-        "ResultHeader.probe": ResultHeader.probe.offset,
-        "ResultHeader.node_id": ResultHeader.node_id_low.offset,
-        "ResultHeader.message": ResultHeader.message.offset,
-        "PROTOCOL_VERSION": PROTOCOL_VERSION,
-        "MAX_ASSIGNMENTS": MAX_ASSIGNMENTS,
-        "MAX_MESSAGE": MAX_MESSAGE,
-        "MAX_PIECE_LEVEL": MAX_PIECE_LEVEL,
-        "PROBE_SEED": PROBE_SEED,
+        "structures": structures,
+        "request_kinds": {"EVALUATE": EVALUATE, "STOP": STOP, "STATISTICS": STATISTICS},
+        "result_kinds": {
+            "READY": READY,
+            "HEARTBEAT": HEARTBEAT,
+            "ERROR": ERROR,
+            "JOINED": JOINED,
+            "RAW_PAYOFFS": RAW_PAYOFFS,
+            "RAW_STATISTICS": RAW_STATISTICS,
+        },
+        "splits": {"TRAINING": TRAINING, "HELDOUT": HELDOUT},
+        "services": {
+            "TASK": TASK,
+            "REQUESTS": REQUESTS,
+            "RESULTS": RESULTS,
+            "WAKE_WORKERS": WAKE_WORKERS,
+            "WAKE_COORDINATOR": WAKE_COORDINATOR,
+        },
+        "constants": {
+            "PROTOCOL_VERSION": PROTOCOL_VERSION,
+            "MAX_ASSIGNMENTS": MAX_ASSIGNMENTS,
+            "MAX_MESSAGE": MAX_MESSAGE,
+            "MAX_PIECE_LEVEL": MAX_PIECE_LEVEL,
+            "PROBE_SEED": PROBE_SEED,
+            "REVOKE": REVOKE,
+        },
     }

@@ -161,31 +161,10 @@ impl Ranks {
             level,
             thetas: thetas.to_vec(),
         })?;
-        let ranks = self.size as usize;
-        let mut queues = PieceQueues::new(all.clone(), ranks);
-        let mut out = vec![0usize; ranks];
-        let mut finished = vec![false; ranks];
-        let mut heard = vec![Instant::now(); ranks];
-        let mut computing = vec![Duration::ZERO; ranks];
-        let deal =
-            |queues: &mut PieceQueues, rank: usize, out: &mut [usize], finished: &mut [bool]| {
-                if finished[rank] {
-                    return;
-                }
-                match queues.next(rank) {
-                    Some(index) => {
-                        out[rank] += 1;
-                        send(&self.world, rank as i32, &ToRank::Piece { batch, index });
-                    }
-                    None => {
-                        finished[rank] = true;
-                        send(&self.world, rank as i32, &ToRank::NoMore { batch });
-                    }
-                }
-            };
-        for rank in 1..ranks {
+        let mut ledger = Ledger::new(batch, all.clone(), self.size as usize);
+        for rank in 1..ledger.ranks() {
             for _ in 0..AHEAD {
-                deal(&mut queues, rank, &mut out, &mut finished);
+                ledger.deal(&self.world, rank);
             }
         }
         let mut left = (all.end - all.start) as usize;
@@ -203,63 +182,19 @@ impl Ranks {
             // Back from a long slice (or descheduled): the others' messages may still
             // be on their way, so nobody is blamed for the time this rank was away.
             if looked.elapsed() > self.stall / 4 {
-                heard.fill(Instant::now());
+                ledger.heard.fill(Instant::now());
             }
             looked = Instant::now();
-            while let Some((message, from)) = try_receive::<ToRoot>(&self.world, None)? {
+            let taken = self.take_messages(&mut ledger, level, m, into)?;
+            if taken.messages > 0 {
                 idle.reset();
-                let rank = from as usize;
-                heard[rank] = Instant::now();
-                match message {
-                    ToRoot::Done {
-                        batch: b,
-                        index,
-                        nodes,
-                        steps: s,
-                        compute_nanos,
-                    } if b == batch => {
-                        take_piece(into, level, m, index, nodes, from)?;
-                        out[rank] = out[rank].saturating_sub(1);
-                        left -= 1;
-                        steps += s;
-                        computing[rank] += Duration::from_nanos(compute_nanos);
-                        deal(&mut queues, rank, &mut out, &mut finished);
-                    }
-                    ToRoot::Heartbeat | ToRoot::Done { .. } => {}
-                    ToRoot::Failed { message } => {
-                        return Err(MpiError::RankFailed {
-                            rank: from,
-                            message,
-                        });
-                    }
-                    ToRoot::Ready { .. } => {
-                        return Err(MpiError::Wire {
-                            rank: from,
-                            detail: "ready twice".into(),
-                        });
-                    }
-                }
             }
-            let silent: Vec<i32> = (1..ranks)
-                .filter(|&r| out[r] > 0 && heard[r].elapsed() > self.stall)
-                .map(|r| r as i32)
-                .collect();
-            if !silent.is_empty() {
-                return Err(MpiError::Silent {
-                    ranks: silent,
-                    waited: self.stall,
-                });
-            }
-            if let Some(signal) = pegasus_core::stop_requested() {
-                let waiting = (1..ranks)
-                    .filter(|&r| out[r] > 0)
-                    .map(|r| r as i32)
-                    .collect();
-                return Err(MpiError::Interrupted { signal, waiting });
-            }
+            (left, steps) = (left - taken.pieces, steps + taken.steps);
+            self.check_ranks(&ledger)?;
             // Rank 0's own share, a slice at a time between the messages.
             if mine.is_none() {
-                mine = queues
+                mine = ledger
+                    .queues
                     .next(0)
                     .map(|index| (NodeId { level, index }.range(m), Instant::now()));
             }
@@ -267,7 +202,7 @@ impl Ranks {
                 Some((rest, since)) => {
                     steps += self.pacer.step(self.local.as_mut(), &work, rest, into)?;
                     if rest.start == rest.end {
-                        computing[0] += since.elapsed();
+                        ledger.computing[0] += since.elapsed();
                         left -= 1;
                         mine = None;
                     }
@@ -277,10 +212,142 @@ impl Ranks {
         }
         self.last_timing = Some(BatchTiming {
             wall: started.elapsed(),
-            compute: computing.iter().copied().max().unwrap_or_default(),
+            compute: ledger.computing.iter().copied().max().unwrap_or_default(),
             bytes: super::wire::bytes_moved() - bytes_before,
         });
         Ok(steps)
+    }
+
+    /// Reads every message that has arrived: a finished piece of this batch is merged
+    /// and its rank dealt the next; a rank that failed ends the batch.
+    fn take_messages(
+        &mut self,
+        ledger: &mut Ledger,
+        level: u32,
+        m: u64,
+        into: &mut TreeMerger,
+    ) -> Result<Taken, MpiError> {
+        let mut taken = Taken::default();
+        while let Some((message, from)) = try_receive::<ToRoot>(&self.world, None)? {
+            taken.messages += 1;
+            let rank = from as usize;
+            ledger.heard[rank] = Instant::now();
+            match message {
+                ToRoot::Done {
+                    batch: b,
+                    index,
+                    nodes,
+                    steps: s,
+                    compute_nanos,
+                } if b == ledger.batch => {
+                    take_piece(into, level, m, index, nodes, from)?;
+                    ledger.out[rank] = ledger.out[rank].saturating_sub(1);
+                    taken.pieces += 1;
+                    taken.steps += s;
+                    ledger.computing[rank] += Duration::from_nanos(compute_nanos);
+                    ledger.deal(&self.world, rank);
+                }
+                ToRoot::Heartbeat | ToRoot::Done { .. } => {}
+                ToRoot::Failed { message } => {
+                    return Err(MpiError::RankFailed {
+                        rank: from,
+                        message,
+                    });
+                }
+                ToRoot::Ready { .. } => {
+                    return Err(MpiError::Wire {
+                        rank: from,
+                        detail: "ready twice".into(),
+                    });
+                }
+            }
+        }
+        Ok(taken)
+    }
+
+    /// Ends the batch if a rank with pieces out has been silent past the stall
+    /// timeout, or if this process was told to stop.
+    fn check_ranks(&self, ledger: &Ledger) -> Result<(), MpiError> {
+        let silent: Vec<i32> = ledger
+            .waiting()
+            .into_iter()
+            .filter(|&r| ledger.heard[r as usize].elapsed() > self.stall)
+            .collect();
+        if !silent.is_empty() {
+            return Err(MpiError::Silent {
+                ranks: silent,
+                waited: self.stall,
+            });
+        }
+        if let Some(signal) = pegasus_core::stop_requested() {
+            let waiting = ledger.waiting();
+            return Err(MpiError::Interrupted { signal, waiting });
+        }
+        Ok(())
+    }
+}
+
+/// What one look at the messages brought.
+#[derive(Default)]
+struct Taken {
+    messages: usize,
+    /// Pieces of this batch finished, and their steps.
+    pieces: usize,
+    steps: u64,
+}
+
+/// Where one batch stands with each rank: its queue of pieces, the pieces dealt and
+/// not yet answered, whether it was told there are no more, when it was last heard,
+/// and the time it spent computing.
+struct Ledger {
+    batch: u64,
+    queues: PieceQueues,
+    out: Vec<usize>,
+    finished: Vec<bool>,
+    heard: Vec<Instant>,
+    computing: Vec<Duration>,
+}
+
+impl Ledger {
+    fn new(batch: u64, all: Range<u64>, ranks: usize) -> Ledger {
+        Ledger {
+            batch,
+            queues: PieceQueues::new(all, ranks),
+            out: vec![0; ranks],
+            finished: vec![false; ranks],
+            heard: vec![Instant::now(); ranks],
+            computing: vec![Duration::ZERO; ranks],
+        }
+    }
+
+    fn ranks(&self) -> usize {
+        self.out.len()
+    }
+
+    /// Sends `rank` its next piece, or, once, that there are no more.
+    fn deal(&mut self, world: &SimpleCommunicator, rank: usize) {
+        if self.finished[rank] {
+            return;
+        }
+        let batch = self.batch;
+        match self.queues.next(rank) {
+            Some(index) => {
+                self.out[rank] += 1;
+                send(world, rank as i32, &ToRank::Piece { batch, index });
+            }
+            None => {
+                self.finished[rank] = true;
+                send(world, rank as i32, &ToRank::NoMore { batch });
+            }
+        }
+    }
+
+    /// The other ranks with pieces out.
+    fn waiting(&self) -> Vec<i32> {
+        (1..self.ranks())
+            .filter(|&r| self.out[r] > 0)
+            .map(|r| r as i32)
+            .collect()
     }
 }
 

@@ -76,7 +76,8 @@ pub fn bench_kernels(config: &KernelBenchConfig) -> Result<KernelReport, Session
             BenchConfig::workload(env, None, None, config.scenarios, config.candidates)?;
         spec.horizon = spec.horizon.min(KERNEL_BENCH_HORIZON);
         let task = pegasus_envs::build_task(&spec)?;
-        // An environment without lanes has one kernel: the scalar one.
+        // A task that steps one scenario at a time (a simulator reached outside the
+        // registry) has one kernel: the scalar one.
         let kernels: Vec<Isa> = if task.has_lanes() {
             isas.clone()
         } else {

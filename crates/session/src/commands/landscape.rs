@@ -31,7 +31,6 @@ pub struct Landscape {
 /// vector along the parameters of the policy file `direction` (of the same class as
 /// the spec's), or along a random direction drawn from the scenarios' seed; drawn to
 /// the SVG file `svg`.
-#[allow(clippy::too_many_arguments)]
 pub fn landscape(
     spec: &TaskSpec,
     backend: &BackendSpec,
