@@ -158,3 +158,38 @@ fn history_lives_in_the_changelog_not_in_code_or_docs() {
     }
     assert!(found.is_empty(), "history outside CHANGELOG.md: {found:?}");
 }
+
+/// `examples/custom_environment.rs`, the environment that `docs/adding-an-environment.md`
+/// describes, built outside the registry, gives the same bits on the serial, threaded
+/// and farm backends (its farm's workers are the example itself).
+#[test]
+fn the_example_environment_runs_alike_on_every_backend() {
+    // `cargo test` of every target builds the examples into target/PROFILE/examples.
+    let exe = std::env::current_exe().expect("the test binary");
+    let example = exe
+        .parent()
+        .and_then(Path::parent)
+        .map(|profile| profile.join("examples/custom_environment"))
+        .expect("target/PROFILE");
+    assert!(
+        example.exists(),
+        "{} is missing: `cargo test` of every target builds it (or `cargo build --examples`)",
+        example.display()
+    );
+    let output = std::process::Command::new(&example)
+        .output()
+        .expect("run the example");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    for backend in ["serial", "threads", "farm"] {
+        assert!(stdout.contains(backend), "{stdout}");
+    }
+    assert!(
+        stdout.contains("the same bits on every backend"),
+        "{stdout}"
+    );
+}

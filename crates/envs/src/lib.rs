@@ -67,8 +67,10 @@ pub trait Configured: LaneSimulator + Sized + 'static {
     fn from_config(config: Self::Config) -> Result<Self, ConfigError>;
 }
 
-/// Builds `S` from `config` over its defaults, in lanes.
-fn in_lanes<S: Configured>(
+/// Builds `S` from `config` over its defaults, in lanes: the builder of every
+/// registry row, and of an environment kept outside the registry
+/// (`examples/custom_environment.rs`).
+pub fn in_lanes<S: Configured>(
     env: &'static str,
     config: Option<&serde_json::Value>,
 ) -> Result<Arc<dyn Environment>, EnvError> {
@@ -294,7 +296,16 @@ pub fn build_of_spec(spec: &pegasus_core::TaskSpec) -> Result<Arc<dyn Environmen
 /// build their task here, so they build the same one.
 pub fn build_task(spec: &pegasus_core::TaskSpec) -> Result<pegasus_core::Task, EnvError> {
     spec.validate().map_err(EnvError::Spec)?;
-    let env = build_of_spec(spec)?;
+    task_of(spec, build_of_spec(spec)?)
+}
+
+/// The task of `spec` on the environment `env` (built from the spec's id and config
+/// by the caller): its policy class, horizon and discount, checked.
+pub fn task_of(
+    spec: &pegasus_core::TaskSpec,
+    env: Arc<dyn Environment>,
+) -> Result<pegasus_core::Task, EnvError> {
+    spec.validate().map_err(EnvError::Spec)?;
     let sim = env.simulator();
     let class = pegasus_core::PolicyClass::new(
         spec.policy.kind,

@@ -56,7 +56,14 @@ pub struct FarmOptions {
     pub max_failures: usize,
     /// Environment variables set for the workers (a Python worker's `PYTHONPATH`).
     pub env: Vec<(OsString, OsString)>,
+    /// How the coordinator builds the task of a spec, to check the workers' probes
+    /// against (the registry's `build_task`; a program with environments of its own
+    /// passes its builder here and to its workers' [`crate::WorkerOptions`]).
+    pub build_task: TaskBuilder,
 }
+
+/// Builds the task a spec describes.
+pub type TaskBuilder = fn(&TaskSpec) -> Result<Task, pegasus_envs::EnvError>;
 
 impl FarmOptions {
     /// Defaults for `workers` processes of `program args…`.
@@ -71,6 +78,7 @@ impl FarmOptions {
             startup_timeout: Duration::from_secs(30),
             max_failures: 16,
             env: Vec::new(),
+            build_task: pegasus_envs::build_task,
         }
     }
 }
@@ -160,7 +168,7 @@ impl Farm {
     /// ready, each having built the same task (their probe payoffs equal ours).
     pub fn start(spec: &TaskSpec, options: FarmOptions) -> Result<Farm, FarmError> {
         iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Fatal);
-        let task = pegasus_envs::build_task(spec)?;
+        let task = (options.build_task)(spec)?;
         let spec = spec.to_json();
         let workers = options.workers.max(1);
         if workers > MAX_ASSIGNMENTS {

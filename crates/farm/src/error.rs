@@ -81,6 +81,10 @@ pub enum FarmError {
     /// The batch does not fit the protocol's limits.
     #[error("{0}")]
     Limits(String),
+    /// A worker's command line lacks an option the coordinator passes, or holds a
+    /// bad value.
+    #[error("worker arguments: {0}")]
+    WorkerArguments(String),
     /// A signal asked the process to stop (the farm stops its workers as it goes).
     #[error("stopped by signal {0}")]
     Interrupted(i32),

@@ -25,7 +25,7 @@ mod run_space;
 mod services;
 mod worker;
 
-pub use coordinator::{Farm, FarmOptions};
+pub use coordinator::{Farm, FarmOptions, TaskBuilder};
 pub use error::FarmError;
 pub use inproc::InProcess;
 pub use worker::{WorkerOptions, serve};

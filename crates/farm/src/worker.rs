@@ -53,6 +53,8 @@ pub struct WorkerOptions {
     pub parent_pid: u32,
     /// The protocol version to announce (tests set another to check the refusal).
     pub announce_version: u32,
+    /// How the task of the coordinator's spec is built (the registry's by default).
+    pub build_task: crate::coordinator::TaskBuilder,
 }
 
 /// Test hook: a worker announcing another protocol version, to check the refusal.
@@ -80,7 +82,36 @@ impl WorkerOptions {
             slot,
             parent_pid,
             announce_version,
+            build_task: pegasus_envs::build_task,
         }
+    }
+
+    /// Reads the options the coordinator passes a worker (`--prefix P --root R
+    /// --run-id N --slot N --parent-pid N`, after the program's own arguments), for a
+    /// program that serves as its own farm's worker.
+    pub fn from_args(args: &[String]) -> Result<WorkerOptions, FarmError> {
+        let value = |flag: &str| {
+            let at = args.iter().position(|a| a == flag);
+            at.and_then(|i| args.get(i + 1)).ok_or_else(|| {
+                FarmError::WorkerArguments(format!("{flag} and its value are missing"))
+            })
+        };
+        let number = |flag: &str| {
+            value(flag)?
+                .parse::<u64>()
+                .map_err(|e| FarmError::WorkerArguments(format!("{flag}: {e}")))
+        };
+        let narrow = |flag: &str| {
+            u32::try_from(number(flag)?)
+                .map_err(|e| FarmError::WorkerArguments(format!("{flag}: {e}")))
+        };
+        Ok(WorkerOptions::new(
+            value("--prefix")?.clone(),
+            PathBuf::from(value("--root")?),
+            number("--run-id")?,
+            narrow("--slot")?,
+            narrow("--parent-pid")?,
+        ))
     }
 }
 
@@ -427,7 +458,7 @@ fn receive_task(
                 )));
             }
             let spec = TaskSpec::from_json(sample.payload()).map_err(|e| refuse(e.to_string()))?;
-            let task = pegasus_envs::build_task(&spec).map_err(|e| refuse(e.to_string()))?;
+            let task = (options.build_task)(&spec).map_err(|e| refuse(e.to_string()))?;
             if task.simulator().is_foreign() {
                 return Err(refuse(format!(
                     "{} is stepped by Python workers (python -m pegasus.gym), not by pegasus",
