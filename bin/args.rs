@@ -2,9 +2,11 @@
 
 use std::path::PathBuf;
 
-use clap::builder::TypedValueParser;
 use clap::{Args, Parser, Subcommand};
-use pegasus_cli::{one_of, positive_count};
+use pegasus_cli::{
+    backend_kind, local_kind, optimizer_name, policy_kind, positive_count, progress_mode,
+    restart_scheme,
+};
 use pegasus_core::PolicyKind;
 use pegasus_optim::RestartScheme;
 use pegasus_session::{
@@ -187,33 +189,6 @@ pub struct EvalArgs {
     pub show: ShowArgs,
 }
 
-fn optimizer_name() -> impl TypedValueParser<Value = OptimizerName> {
-    one_of(OptimizerName::ALL.map(OptimizerName::name), |name| {
-        name.parse().ok()
-    })
-}
-
-fn restart_scheme() -> impl TypedValueParser<Value = RestartScheme> {
-    one_of(["bipop", "ipop"], |name| match name {
-        "ipop" => Some(RestartScheme::Ipop),
-        _ => Some(RestartScheme::Bipop),
-    })
-}
-
-fn policy_kind() -> impl TypedValueParser<Value = PolicyKind> {
-    one_of(PolicyKind::ALL.map(PolicyKind::name), |name| {
-        PolicyKind::ALL.into_iter().find(|k| k.name() == name)
-    })
-}
-
-fn backend_kind() -> impl TypedValueParser<Value = BackendKind> {
-    one_of(BackendKind::NAMES, |name| name.parse().ok())
-}
-
-fn local_kind() -> impl TypedValueParser<Value = BackendKind> {
-    one_of(BackendKind::LOCAL_NAMES, |name| name.parse().ok())
-}
-
 /// The library's defaults, which the flags show and start from.
 static DEFAULTS: std::sync::LazyLock<Hyperparameters> =
     std::sync::LazyLock::new(Hyperparameters::default);
@@ -383,14 +358,6 @@ impl ShowArgs {
             self.progress
         }
     }
-}
-
-fn progress_mode() -> impl TypedValueParser<Value = ProgressMode> {
-    one_of(["auto", "plain", "none"], |name| match name {
-        "plain" => Some(ProgressMode::Plain),
-        "none" => Some(ProgressMode::Off),
-        _ => Some(ProgressMode::Auto),
-    })
 }
 
 #[derive(Debug, Args)]

@@ -9,46 +9,11 @@ use std::process::ExitCode;
 use args::{Cli, Command, SimCommand};
 
 fn main() -> ExitCode {
-    // Negative numbers are values: `--seed -1` is refused as a seed, not as a flag.
-    let command = <Cli as clap::CommandFactory>::command()
-        .mut_subcommands(|c| c.allow_negative_numbers(true))
-        // A flag beside `--config` overrides the file's, which go first.
-        .mut_subcommand("train", |c| c.args_override_self(true));
-    let train = command
-        .find_subcommand("train")
-        .cloned()
-        .unwrap_or_default();
-    let args = match pegasus_cli::expand(std::env::args_os().collect(), &train) {
-        Ok(args) => args,
-        Err(err) => {
-            eprintln!("error: {}", pegasus_session::one_line(&err));
-            return ExitCode::from(2);
-        }
+    let parsed = match pegasus_cli::parse::<Cli>() {
+        Ok(parsed) => parsed,
+        Err(code) => return code,
     };
-    let matches = command.try_get_matches_from(args);
-    let train_matches = matches
-        .as_ref()
-        .ok()
-        .and_then(|m| m.subcommand_matches("train").cloned());
-    let parsed = matches.and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m));
-    let cli = match parsed {
-        Ok(cli) => cli,
-        Err(err) if !err.use_stderr() => {
-            // --help and --version.
-            let _ = err.print();
-            return ExitCode::SUCCESS;
-        }
-        Err(err) => {
-            // Under mpirun every rank parses the same line: rank 0 speaks for all.
-            if pegasus_session::launched_rank().is_none_or(|(rank, _)| rank == 0) {
-                eprintln!(
-                    "{}",
-                    pegasus_cli::error_line(&err, &<Cli as clap::CommandFactory>::command())
-                );
-            }
-            return ExitCode::from(2);
-        }
-    };
+    let pegasus_cli::Parsed { cli, train_flags } = parsed;
     let command = &cli.command;
     let cleans_up = matches!(
         command,
@@ -58,13 +23,8 @@ fn main() -> ExitCode {
         command.backend(),
         cleans_up,
         || config::mpi_backend(command),
-        || {
-            // A run records the flags it ran with, to be run again.
-            let train_flags = (train_matches.as_ref())
-                .map(|matches| pegasus_cli::resolved(&train, matches))
-                .unwrap_or_default();
-            dispatch(command, train_flags)
-        },
+        // A run records the flags it ran with, to be run again.
+        || dispatch(command, train_flags),
     ))
 }
 

@@ -259,6 +259,15 @@ fn the_python_policy_acts_as_the_rust_policy_class() {
     let mut requests = Vec::new();
     let mut expected = Vec::new();
     for (kind, obs, actions, bias, hidden) in cases {
+        // The worker's mlp squashes with Python's math.tanh (the platform libm's), Rust
+        // with pegasus-lanes' own, within a few ulps of each other: a box action of an
+        // mlp may differ in its last bits (docs/gymnasium.md). Everything else is exact.
+        let boxed = matches!(actions, ActionSpace::Continuous { .. });
+        let tolerance = if kind == PolicyKind::Mlp && boxed {
+            MLP_BOX_ULPS
+        } else {
+            0
+        };
         let class = PolicyClass::new(kind, obs, actions.clone(), bias)
             .and_then(|c| c.with_hidden(&hidden))
             .expect("a class");
@@ -290,7 +299,7 @@ fn the_python_policy_acts_as_the_rust_policy_class() {
             "spec": {"kind": kind, "bias": bias, "hidden": hidden},
             "observation_dim": obs, "actions": space, "theta": theta, "xs": xs,
         }));
-        expected.push(acts);
+        expected.push((acts, tolerance));
     }
     let script = "import json, sys\n\
         from pegasus.gym.policy import Policy\n\
@@ -318,11 +327,7 @@ fn the_python_policy_acts_as_the_rust_policy_class() {
     let theirs: Vec<Vec<Vec<f64>>> = serde_json::from_slice(&output.stdout).expect("actions");
     // Ulps apart (the numbers here are finite and of one sign when close).
     let ulps = |a: f64, b: f64| (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs();
-    for (case, (ours, theirs)) in expected.iter().zip(&theirs).enumerate() {
-        // The worker's mlp squashes with Python's math.tanh (the platform libm's), Rust
-        // with pegasus-lanes' own, within a few ulps of each other: a box action of an
-        // mlp may differ in its last bits (docs/gymnasium.md). Everything else is exact.
-        let tolerance = if case == 4 { MLP_BOX_ULPS } else { 0 };
+    for (case, ((ours, tolerance), theirs)) in expected.iter().zip(&theirs).enumerate() {
         for (x, (a, b)) in ours.iter().zip(theirs).enumerate() {
             let worst = a
                 .iter()
@@ -331,7 +336,7 @@ fn the_python_policy_acts_as_the_rust_policy_class() {
                 .max()
                 .unwrap_or(0);
             assert!(
-                a.len() == b.len() && worst <= tolerance,
+                a.len() == b.len() && worst <= *tolerance,
                 "case {case}, observation {x}: Rust {a:?}, Python {b:?} ({worst} ulps apart)"
             );
         }

@@ -1,15 +1,21 @@
-//! What the `pegasus` binary does with clap beyond declaring its flags: errors as one
-//! line ([`error_line`]), the value parsers its flags share ([`one_of`],
-//! [`positive_count`]), and `train --config FILE` ([`expand`], [`resolved`]). `bin/`
+//! What the `pegasus` binary does with clap beyond declaring its flags: the parse of
+//! the process's arguments ([`parse`]), errors as one line ([`error_line`]), the value
+//! parsers its flags share ([`one_of`], [`positive_count`], one per enum flag), and
+//! `train --config FILE` ([`expand`], [`resolved`]). `bin/`
 //! declares the flags and dispatches; this crate holds the logic, so it can be read and
 //! tested apart from the declarations.
 
 #![deny(missing_docs)]
 
 mod error_line;
+mod parse;
 mod parsers;
 mod train_config;
 
 pub use error_line::error_line;
-pub use parsers::{one_of, positive_count};
+pub use parse::{Parsed, parse};
+pub use parsers::{
+    backend_kind, local_kind, one_of, optimizer_name, policy_kind, positive_count, progress_mode,
+    restart_scheme,
+};
 pub use train_config::{expand, resolved};
