@@ -90,26 +90,32 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
         assert!(range.end <= scenarios.count, "range past the scenario set");
 
         let bytes = task.noise_bytes_per_scenario();
-        let mut lanes = LaneWorkspace::<L>::new(sim, task.policy());
-        let mut block: Vec<ScenarioNoise> = Vec::with_capacity(L::WIDTH);
+        let candidates = thetas.len() / dim;
+        let blocks = blocks_per_group(candidates);
+        let mut lanes = LaneWorkspace::<L>::new(sim, task.policy(), blocks, candidates);
+        let mut group: Vec<ScenarioNoise> = Vec::with_capacity(blocks * L::WIDTH);
+        let mut payoffs = vec![L::splat(0.0); blocks * candidates];
         let mut steps = 0u64;
         let mut start = range.start;
         while start < range.end {
-            let end = (start + L::WIDTH).min(range.end);
-            block.clear();
+            let end = (start + blocks * L::WIDTH).min(range.end);
+            group.clear();
             for j in start..end {
                 let kept = cache.hold(scenarios, j, bytes).and_then(Option::take);
-                block.push(kept.unwrap_or_else(|| task.noise(sim, scenarios, j)));
+                group.push(kept.unwrap_or_else(|| task.noise(sim, scenarios, j)));
             }
-            for (c, theta) in thetas.chunks_exact(dim).enumerate() {
-                let (payoffs, block_steps) = run_block(sim, task, theta, &mut block, &mut lanes);
-                let first = c * len + (start - range.start);
-                for (i, slot) in out[first..first + block.len()].iter_mut().enumerate() {
-                    *slot = payoffs.get(i);
+            steps += run_group(sim, task, thetas, &mut group, &mut lanes, &mut payoffs);
+            for (b, block_start) in (start..end).step_by(L::WIDTH).enumerate() {
+                let n = (end - block_start).min(L::WIDTH);
+                for c in 0..candidates {
+                    let first = c * len + (block_start - range.start);
+                    let lane = payoffs[b * candidates + c];
+                    for (i, slot) in out[first..first + n].iter_mut().enumerate() {
+                        *slot = lane.get(i);
+                    }
                 }
-                steps += block_steps;
             }
-            for (j, noise) in (start..end).zip(block.drain(..)) {
+            for (j, noise) in (start..end).zip(group.drain(..)) {
                 if let Some(slot) = cache.hold(scenarios, j, bytes) {
                     *slot = Some(noise);
                 }
@@ -121,12 +127,34 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
     }
 }
 
-/// Buffers for one lane of rollouts, structure of arrays.
-struct LaneWorkspace<L> {
+/// Independent rollouts stepped together, so that the core overlaps their latency
+/// chains: a step of one rollout is a long chain of dependent operations (a sine, two
+/// divisions), and one chain leaves most of the core idle.
+const CHAINS: usize = 4;
+
+/// Steps whose noise is moved from the scenarios' tapes into lanes at a time: one
+/// pass over the tapes, then each step of every candidate loads its noise whole.
+const NOISE_CHUNK: usize = 64;
+
+/// Blocks of `L` scenarios run together with `candidates` candidates: enough that
+/// there are at least [`CHAINS`] rollouts at every step.
+fn blocks_per_group(candidates: usize) -> usize {
+    CHAINS.div_ceil(candidates.max(1))
+}
+
+/// Buffers for a group of rollouts, structure of arrays: one rollout (a *slot*) per
+/// block × candidate, and each block's noise of the step, shared by its candidates.
+struct LaneWorkspace<L: Lane> {
+    candidates: usize,
     state: Vec<L>,
+    running: Vec<<L as Lane>::Mask>,
+    total: Vec<L>,
+    taken: Vec<L>,
     observation: Vec<L>,
     outputs: Vec<L>,
     action: Vec<L>,
+    /// Each block's noise for the steps of the current chunk, lane-major: step `s`
+    /// of the chunk, draw `d` of block `b` at `(b · NOISE_CHUNK + s) · draws + d`.
     env_noise: Vec<L>,
     policy_noise: Vec<L>,
     reset_state: Vec<f64>,
@@ -136,17 +164,57 @@ impl<L: Lane> LaneWorkspace<L> {
     /// Inlined into the kernel, so its one lane operation is compiled for the kernel's
     /// instruction set (an out-of-line intrinsic is a call per operation).
     #[inline(always)]
-    fn new<S: Simulator>(sim: &S, policy: &PolicyClass) -> LaneWorkspace<L> {
+    fn new<S: Simulator>(
+        sim: &S,
+        policy: &PolicyClass,
+        blocks: usize,
+        candidates: usize,
+    ) -> LaneWorkspace<L> {
         let zero = L::splat(0.0);
         let zeros = |n: usize| vec![zero; n];
+        let slots = blocks * candidates;
         LaneWorkspace {
-            state: zeros(sim.state_dim()),
+            candidates,
+            state: zeros(slots * sim.state_dim()),
+            running: vec![L::Mask::splat(false); slots],
+            total: zeros(slots),
+            taken: zeros(slots),
             observation: zeros(sim.observation_dim()),
             outputs: zeros(policy.scratch_len()),
             action: zeros(sim.action_space().dim()),
-            env_noise: zeros(sim.step_draws().total()),
-            policy_noise: zeros(policy.step_draws().total()),
+            env_noise: zeros(blocks * NOISE_CHUNK * sim.step_draws().total()),
+            policy_noise: zeros(blocks * NOISE_CHUNK * policy.step_draws().total()),
             reset_state: vec![0.0; sim.state_dim()],
+        }
+    }
+}
+
+/// The noise of `steps` (one chunk) of the block's scenarios that are `running`, from
+/// their tapes into lanes: step `s` of the chunk at `s · draws` of each output. The
+/// tapes generate what they lack first, the blocks of all the lanes together.
+#[inline(always)]
+fn transpose_noise<L: Lane>(
+    block: &mut [ScenarioNoise],
+    running: L::Mask,
+    steps: Range<usize>,
+    env_chunk: &mut [L],
+    policy_chunk: &mut [L],
+) {
+    let last = steps.end - 1;
+    let mut stale = 0;
+    for (i, noise) in block.iter().enumerate() {
+        if running.get(i) && noise.lacks(last) {
+            stale |= 1 << i;
+        }
+    }
+    if stale != 0 {
+        ScenarioNoise::fill_together(block, stale, last);
+    }
+    for (i, noise) in block.iter_mut().enumerate() {
+        if running.get(i) {
+            let (env, policy) = noise.tapes();
+            gather(env_chunk, i, env.steps(steps.clone()));
+            gather(policy_chunk, i, policy.steps(steps.clone()));
         }
     }
 }
@@ -159,72 +227,115 @@ fn gather<L: Lane>(into: &mut [L], i: usize, draws: &[f64]) {
     }
 }
 
-/// θ's episodes on the scenarios of `block` (at most `L`), as [`rollout`] runs each:
-/// their payoffs (lane `i` for `block[i]`) and the steps simulated.
+/// The episodes of every candidate of `thetas` on the scenarios of `group` (blocks of
+/// `L`, the last one possibly short), each as [`rollout`] runs it: the payoffs into
+/// `payoffs` (block `b`, candidate `c` at `b · K + c`; lane `i` for the block's
+/// scenario `i`), and the steps simulated.
 ///
 /// [`rollout`]: crate::rollout
 #[inline(always)]
-fn run_block<S: LaneSimulator, L: Lane>(
+fn run_group<S: LaneSimulator, L: Lane>(
     sim: &S,
     task: &Task,
-    theta: &[f64],
-    block: &mut [ScenarioNoise],
+    thetas: &[f64],
+    group: &mut [ScenarioNoise],
     lanes: &mut LaneWorkspace<L>,
-) -> (L, u64) {
+    payoffs: &mut [L],
+) -> u64 {
     let policy = task.policy();
     let Horizon {
         steps: horizon,
         discount,
     } = task.horizon();
-    let n = block.len();
-    for i in 0..L::WIDTH {
-        let source = if i < n { i } else { 0 };
-        sim.reset(block[source].reset(), &mut lanes.reset_state);
-        gather(&mut lanes.state, i, &lanes.reset_state);
+    let dim = task.dim();
+    let candidates = lanes.candidates;
+    let state_dim = sim.state_dim();
+    let env_draws = sim.step_draws().total();
+    let policy_draws = policy.step_draws().total();
+    let blocks = group.len().div_ceil(L::WIDTH);
+    for (b, block) in group.chunks(L::WIDTH).enumerate() {
+        for i in 0..L::WIDTH {
+            let source = if i < block.len() { i } else { 0 };
+            sim.reset(block[source].reset(), &mut lanes.reset_state);
+            for c in 0..candidates {
+                let slot = b * candidates + c;
+                let state = &mut lanes.state[slot * state_dim..(slot + 1) * state_dim];
+                gather(state, i, &lanes.reset_state);
+            }
+        }
+        for c in 0..candidates {
+            let slot = b * candidates + c;
+            lanes.running[slot] = L::Mask::from_fn(|i| i < block.len());
+            lanes.total[slot] = L::splat(0.0);
+            lanes.taken[slot] = L::splat(0.0);
+        }
     }
-    let mut running = L::Mask::from_fn(|i| i < n);
-    let mut total = L::splat(0.0);
-    let mut taken = L::splat(0.0);
+    let slots = blocks * candidates;
     let mut weight = 1.0;
-    let one = L::splat(1.0);
+    let (zero, one) = (L::splat(0.0), L::splat(1.0));
     for t in 0..horizon {
-        sim.observe_lanes(&lanes.state, &mut lanes.observation);
-        let mut stale = 0;
-        for (i, noise) in block.iter().enumerate() {
-            if running.get(i) && noise.lacks(t) {
-                stale |= 1 << i;
+        let mut any_running = false;
+        let chunk_step = t % NOISE_CHUNK;
+        for (b, block) in group.chunks_mut(L::WIDTH).enumerate() {
+            let running = lanes.running[b * candidates..(b + 1) * candidates]
+                .iter()
+                .fold(L::Mask::splat(false), |any, &m| any | m);
+            if !running.any() {
+                continue;
+            }
+            any_running = true;
+            if chunk_step == 0 {
+                let steps = t..(t + NOISE_CHUNK).min(horizon);
+                let env_chunk = &mut lanes.env_noise[b * NOISE_CHUNK * env_draws..];
+                let policy_chunk = &mut lanes.policy_noise[b * NOISE_CHUNK * policy_draws..];
+                transpose_noise(block, running, steps, env_chunk, policy_chunk);
+            }
+            let env_noise = (b * NOISE_CHUNK + chunk_step) * env_draws;
+            let policy_noise = (b * NOISE_CHUNK + chunk_step) * policy_draws;
+            for (c, theta) in thetas.chunks_exact(dim).enumerate() {
+                let slot = b * candidates + c;
+                let running = lanes.running[slot];
+                if !running.any() {
+                    continue;
+                }
+                let state = &mut lanes.state[slot * state_dim..(slot + 1) * state_dim];
+                sim.observe_lanes(state, &mut lanes.observation);
+                policy.act(
+                    theta,
+                    &lanes.observation,
+                    &lanes.policy_noise[policy_noise..policy_noise + policy_draws],
+                    &mut lanes.outputs,
+                    &mut lanes.action,
+                );
+                let transition = sim.step_lanes(
+                    state,
+                    &lanes.action,
+                    &lanes.env_noise[env_noise..env_noise + env_draws],
+                );
+                // Adding zero leaves a total as it is (a sum from +0 is never −0), so
+                // an ended lane keeps its total without a masked store.
+                let reward = L::select(running, L::splat(weight) * transition.reward, zero);
+                lanes.total[slot] = lanes.total[slot] + reward;
+                lanes.taken[slot] = lanes.taken[slot] + L::select(running, one, zero);
+                lanes.running[slot] = running & !transition.terminated;
             }
         }
-        if stale != 0 {
-            ScenarioNoise::fill_together(block, stale, t);
-        }
-        for (i, noise) in block.iter_mut().enumerate() {
-            if running.get(i) {
-                let (env, policy_tape) = noise.tapes();
-                gather(&mut lanes.policy_noise, i, policy_tape.step(t));
-                gather(&mut lanes.env_noise, i, env.step(t));
-            }
-        }
-        policy.act(
-            theta,
-            &lanes.observation,
-            &lanes.policy_noise,
-            &mut lanes.outputs,
-            &mut lanes.action,
-        );
-        let transition = sim.step_lanes(&mut lanes.state, &lanes.action, &lanes.env_noise);
-        total = L::select(running, total + L::splat(weight) * transition.reward, total);
-        taken = L::select(running, taken + one, taken);
-        running = running & !transition.terminated;
         weight *= discount;
-        if !running.any() {
+        if !any_running {
             break;
         }
     }
-    let payoffs = match sim.payoff() {
-        Payoff::Total => total,
-        Payoff::Average => total / taken,
-    };
-    let steps = (0..n).map(|i| taken.get(i) as u64).sum();
-    (payoffs, steps)
+    let mut steps = 0;
+    for (slot, payoff) in payoffs[..slots].iter_mut().enumerate() {
+        let (total, taken) = (lanes.total[slot], lanes.taken[slot]);
+        *payoff = match sim.payoff() {
+            Payoff::Total => total,
+            Payoff::Average => total / taken,
+        };
+        let n = group.len() - (slot / candidates) * L::WIDTH;
+        steps += (0..n.min(L::WIDTH))
+            .map(|i| taken.get(i) as u64)
+            .sum::<u64>();
+    }
+    steps
 }

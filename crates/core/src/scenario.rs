@@ -301,6 +301,13 @@ impl NoiseTape {
         &self.values[t * width..(t + 1) * width]
     }
 
+    /// The numbers of `steps`, one step after another; they must have been generated.
+    #[inline(always)]
+    pub fn steps(&self, steps: Range<usize>) -> &[f64] {
+        let width = self.per_step.total();
+        &self.values[steps.start * width..steps.end * width]
+    }
+
     /// Whether step `t` is still to be generated.
     #[inline(always)]
     fn lacks(&self, t: usize) -> bool {

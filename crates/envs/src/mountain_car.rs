@@ -248,6 +248,27 @@ impl LaneSimulator for MountainCar {
         // A state whose components are both float32 values is a float32 state.
         let is_single = |x: L| x.round_to_f32().eq(x);
         let stored = is_single(state[0]) & is_single(state[1]);
+        // After its first step every state is float32: with the mask a constant, the
+        // compiler drops the float64 half of every kind-dependent operation.
+        if stored.all() {
+            self.step_from(L::Mask::splat(true), state, action, noise)
+        } else {
+            self.step_from(stored, state, action, noise)
+        }
+    }
+}
+
+impl MountainCar {
+    /// One step from a state whose lanes hold float32 components where `stored` holds,
+    /// float64 ones elsewhere.
+    #[inline(always)]
+    fn step_from<L: Lane>(
+        &self,
+        stored: L::Mask,
+        state: &mut [L],
+        action: &[L],
+        noise: &[L],
+    ) -> LaneTransition<L> {
         let kind = |x: L| Scalar {
             value: x,
             single: stored,

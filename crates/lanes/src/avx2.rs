@@ -220,6 +220,7 @@ impl Not for M64x4 {
 }
 
 impl Mask for M64x4 {
+    const WIDTH: usize = 4;
     #[inline(always)]
     fn splat(b: bool) -> M64x4 {
         let bits = if b { u64::MAX } else { 0 };

@@ -215,6 +215,7 @@ impl Not for M8 {
 }
 
 impl Mask for M8 {
+    const WIDTH: usize = 8;
     #[inline(always)]
     fn splat(b: bool) -> M8 {
         M8(if b { u8::MAX } else { 0 })

@@ -40,8 +40,8 @@ impl Isa {
     pub fn width(self) -> usize {
         match self {
             Isa::Scalar => 1,
-            Isa::Avx2 => 4,
-            Isa::Avx512 => 8,
+            Isa::Avx2 => 8,
+            Isa::Avx512 => 16,
         }
     }
 
@@ -118,13 +118,13 @@ pub fn dispatch<K: LaneKernel>(isa: Isa, kernel: K) -> K::Output {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn run_avx2<K: LaneKernel>(kernel: K) -> K::Output {
-    kernel.run::<crate::avx2::F64x4>()
+    kernel.run::<crate::pair::Pair<crate::avx2::F64x4>>()
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn run_avx512<K: LaneKernel>(kernel: K) -> K::Output {
-    kernel.run::<crate::avx512::F64x8>()
+    kernel.run::<crate::pair::Pair<crate::avx512::F64x8>>()
 }
 
 #[cfg(test)]

@@ -90,6 +90,8 @@ pub trait Lane:
 
 /// One truth value per lane.
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
+    /// Truth values held: the width of the lanes it masks.
+    const WIDTH: usize;
     /// Every lane `b`.
     fn splat(b: bool) -> Self;
     /// Lane `i` is `f(i)`.
@@ -180,6 +182,7 @@ impl Lane for f64 {
 }
 
 impl Mask for bool {
+    const WIDTH: usize = 1;
     #[inline(always)]
     fn splat(b: bool) -> bool {
         b

@@ -30,6 +30,7 @@ mod avx512;
 mod isa;
 mod lane;
 pub mod math;
+mod pair;
 
 pub use isa::{Isa, LaneKernel, dispatch};
 pub use lane::{Lane, Mask};
