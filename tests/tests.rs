@@ -19,6 +19,7 @@ mod lanes;
 mod lqg_theory;
 #[cfg(feature = "mpi")]
 mod mpi_faults;
+mod noise_memory;
 mod optimizers;
 mod progress;
 mod reference_fixtures;

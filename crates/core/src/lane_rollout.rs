@@ -101,7 +101,7 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
             let end = (start + blocks * L::WIDTH).min(range.end);
             group.clear();
             for j in start..end {
-                let kept = cache.hold(scenarios, j, bytes).and_then(Option::take);
+                let kept = cache.take(scenarios, j, bytes);
                 group.push(kept.unwrap_or_else(|| task.noise(sim, scenarios, j)));
             }
             steps += run_group(sim, task, thetas, &mut group, &mut lanes, &mut payoffs);
@@ -116,9 +116,7 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
                 }
             }
             for (j, noise) in (start..end).zip(group.drain(..)) {
-                if let Some(slot) = cache.hold(scenarios, j, bytes) {
-                    *slot = Some(noise);
-                }
+                cache.keep(scenarios, j, noise);
                 after_scenario();
             }
             start = end;
@@ -134,7 +132,7 @@ const CHAINS: usize = 4;
 
 /// Steps whose noise is moved from the scenarios' tapes into lanes at a time: one
 /// pass over the tapes, then each step of every candidate loads its noise whole.
-const NOISE_CHUNK: usize = 64;
+const NOISE_CHUNK: usize = 16;
 
 /// Blocks of `L` scenarios run together with `candidates` candidates: enough that
 /// there are at least [`CHAINS`] rollouts at every step.

@@ -60,6 +60,7 @@ mod chacha;
 mod evaluation;
 mod foreign;
 mod lane_rollout;
+mod noise_cache;
 mod normal;
 mod policy;
 pub mod reduction;
@@ -81,6 +82,7 @@ pub use foreign::{
     is_foreign,
 };
 pub use lane_rollout::InLanes;
+pub use noise_cache::NoiseCache;
 pub use normal::standard_normal_quantile;
 pub use pegasus_lanes::{Isa, Lane};
 pub use policy::{
@@ -100,4 +102,4 @@ pub use simulator::{
 pub use spec::{PolicySpec, SpecError, TaskSpec};
 pub use statistics::ObservationStatistics;
 pub use stop::{CleanupGuard, cleanup_pending, request_stop, stop_requested, take_stop};
-pub use task::{BatchRange, Environment, NoiseCache, Task, TaskError};
+pub use task::{BatchRange, Environment, Task, TaskError};

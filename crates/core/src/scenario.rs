@@ -364,7 +364,7 @@ impl NoiseTape {
 
     /// The steps filled after filling through step `t`.
     fn target(&self, t: usize) -> usize {
-        (t + 1).max(2 * self.steps_filled).max(64).min(self.horizon)
+        (t + 1).max(2 * self.steps_filled).max(16).min(self.horizon)
     }
 
     /// Appends the draws of `numbers` (whole steps, in draw order).
@@ -456,21 +456,29 @@ impl ScenarioNoise {
         self.reset.capacity() * size_of::<f64>() + self.env.bytes() + self.policy.bytes()
     }
 
-    /// The most memory one kept scenario can take: its slot (the struct with its two
-    /// generators), its numbers up to the horizon, and the allocator's bookkeeping for
-    /// its three buffers. What a noise budget must count (the numbers alone undercount
-    /// a short horizon twentyfold).
+    /// The most memory one kept scenario can take, as glibc's malloc holds it: the
+    /// box of its struct (with its two generators), and its three buffers of numbers
+    /// at their longest, each allocation rounded up as the allocator rounds it. What a
+    /// noise budget must count (the numbers alone undercount a short horizon
+    /// twentyfold).
     pub fn footprint(reset: Draws, env_step: Draws, policy_step: Draws, horizon: usize) -> usize {
-        /// Bytes glibc's malloc adds to each allocation, at most.
-        const ALLOCATION_OVERHEAD: usize = 16;
-        let per_step = env_step.total() + policy_step.total();
-        let numbers = horizon
-            .saturating_mul(per_step)
-            .saturating_add(reset.total())
-            .saturating_mul(size_of::<f64>());
-        numbers
-            .saturating_add(size_of::<Option<ScenarioNoise>>())
-            .saturating_add(3 * ALLOCATION_OVERHEAD)
+        let numbers = |n: usize| allocation(n.saturating_mul(size_of::<f64>()));
+        allocation(size_of::<ScenarioNoise>())
+            .saturating_add(numbers(reset.total()))
+            .saturating_add(numbers(horizon.saturating_mul(env_step.total())))
+            .saturating_add(numbers(horizon.saturating_mul(policy_step.total())))
+    }
+}
+
+/// The bytes glibc's malloc takes for a request of `n`: a chunk of `n` and its 8-byte
+/// header rounded up to 16, at least 32; from 128 KiB on, whole pages of their own.
+fn allocation(n: usize) -> usize {
+    const MMAP_THRESHOLD: usize = 128 * 1024;
+    const PAGE: usize = 4096;
+    match n {
+        0 => 0,
+        n if n >= MMAP_THRESHOLD => n.saturating_add(16).next_multiple_of(PAGE),
+        n => n.saturating_add(8).next_multiple_of(16).max(32),
     }
 }
 
@@ -499,7 +507,7 @@ mod tests {
                 env.step(t);
                 policy.step(t);
             }
-            let held = size_of::<Option<ScenarioNoise>>() + noise.bytes();
+            let held = size_of::<ScenarioNoise>() + noise.bytes();
             let counted = ScenarioNoise::footprint(RESET, STEP, STEP, horizon);
             assert!(
                 held <= counted,

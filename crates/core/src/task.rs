@@ -1,10 +1,10 @@
 //! A task: simulator + policy class + horizon, and the kernel that turns a batch of
 //! candidate parameter vectors and a range of scenarios into payoffs.
 
-use std::collections::HashMap;
 use std::ops::Range;
 use std::sync::Arc;
 
+use crate::noise_cache::NoiseCache;
 use crate::policy::{PolicyClass, StepView};
 use crate::rollout::{Episode, Horizon, Workspace, rollout, rollout_observed};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
@@ -367,72 +367,12 @@ fn payoffs_of<S: Simulator>(sim: &S, request: BatchRange<'_>) -> u64 {
         }
         after_scenario();
     };
-    let draw = |j: usize| task.noise(sim, scenarios, j);
     let bytes = task.noise_bytes_per_scenario();
     for j in range.clone() {
-        match cache.hold(scenarios, j, bytes) {
-            Some(slot) => run(j, slot.get_or_insert_with(|| draw(j))),
-            None => run(j, &mut draw(j)),
-        }
+        let kept = cache.take(scenarios, j, bytes);
+        let mut noise = kept.unwrap_or_else(|| task.noise(sim, scenarios, j));
+        run(j, &mut noise);
+        cache.keep(scenarios, j, noise);
     }
     steps
-}
-
-/// Keeps the noise of the scenarios a worker computed between batches, as long as it
-/// fits a byte budget.
-///
-/// Every candidate of every batch replays the same scenarios, so drawing their
-/// numbers once per run rather than once per batch saves the generator's work; the
-/// budget bounds the memory this takes. The first scenarios seen are kept; over
-/// budget, noise is drawn once per batch and scenario and shared by the batch's
-/// candidates. Schedulers give a worker the same pieces batch after batch where they
-/// can, so what it keeps is what it needs.
-#[derive(Debug, Default)]
-pub struct NoiseCache {
-    budget: usize,
-    held_bytes: usize,
-    held: Option<(ScenarioSet, HashMap<usize, Option<ScenarioNoise>>)>,
-}
-
-impl NoiseCache {
-    /// A cache that keeps at most `budget` bytes of noise (0 keeps nothing).
-    pub fn new(budget: usize) -> NoiseCache {
-        NoiseCache {
-            budget,
-            held_bytes: 0,
-            held: None,
-        }
-    }
-
-    /// The slot of scenario `index` of `set` if it is held or `bytes` more fit the
-    /// budget; a new set replaces the old one.
-    pub(crate) fn hold(
-        &mut self,
-        set: &ScenarioSet,
-        index: usize,
-        bytes: usize,
-    ) -> Option<&mut Option<ScenarioNoise>> {
-        if bytes > self.budget {
-            return None;
-        }
-        if !matches!(&self.held, Some((s, _)) if s == set) {
-            self.held = Some((*set, HashMap::new()));
-            self.held_bytes = 0;
-        }
-        let (_, slots) = self.held.as_mut()?;
-        if !slots.contains_key(&index) {
-            if self.held_bytes + bytes > self.budget {
-                return None;
-            }
-            self.held_bytes += bytes;
-        }
-        Some(slots.entry(index).or_insert(None))
-    }
-
-    /// Bytes of noise currently held.
-    pub fn bytes(&self) -> usize {
-        self.held.as_ref().map_or(0, |(_, slots)| {
-            slots.values().flatten().map(ScenarioNoise::bytes).sum()
-        })
-    }
 }
