@@ -12,27 +12,66 @@ const SLACK_BYTES: u64 = 64 << 20;
 
 /// `pegasus ARGS`'s stdout and peak resident set, in bytes, from the kernel's own
 /// account of the process (`wait4`'s `ru_maxrss`).
+///
+/// A process's account starts with the memory of the one it was forked from, so this
+/// test process, which holds every test's memory, starts pegasus through a small one:
+/// itself run again with only [`peak_of_child`].
 fn peak_memory(args: &[&str]) -> (String, u64) {
+    let output = std::process::Command::new(std::env::current_exe().expect("the test binary"))
+        .args([
+            "--exact",
+            "noise_memory::peak_of_child",
+            "--ignored",
+            "--nocapture",
+        ])
+        .args(["--test-threads", "1", "-q"])
+        .env(CHILD_ARGS, args.join("\u{1f}"))
+        .output()
+        .expect("the test binary runs");
+    let stdout = String::from_utf8(output.stdout).expect("text");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let peak = stdout
+        .lines()
+        .find_map(|line| line.strip_prefix("peak "))
+        .unwrap_or_else(|| panic!("no peak measured: {stdout}{stderr}"));
+    let json = stdout
+        .lines()
+        .find_map(|line| line.strip_prefix("stdout "))
+        .unwrap_or_default();
+    (json.to_string(), peak.parse().expect("a number"))
+}
+
+/// The arguments [`peak_of_child`] runs pegasus with, separated by U+001F.
+const CHILD_ARGS: &str = "PEGASUS_TEST_PEAK_OF";
+
+/// Not a test: the small process of [`peak_memory`], which runs pegasus with the
+/// arguments in `PEGASUS_TEST_PEAK_OF` and prints its stdout's first line and its peak.
+#[test]
+#[ignore = "run by peak_memory, in a process of its own"]
+fn peak_of_child() {
+    let Ok(joined) = std::env::var(CHILD_ARGS) else {
+        return;
+    };
     let mut child = pegasus()
-        .args(args)
+        .args(joined.split('\u{1f}'))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("pegasus starts");
     let mut stdout = String::new();
+    let mut stderr = String::new();
     child
         .stdout
         .take()
         .expect("piped")
         .read_to_string(&mut stdout)
-        .expect("stdout is text");
-    let mut stderr = String::new();
+        .expect("text");
     child
         .stderr
         .take()
         .expect("piped")
         .read_to_string(&mut stderr)
-        .expect("stderr is text");
+        .expect("text");
     let pid = child.id() as libc::pid_t;
     let mut status = 0;
     // SAFETY: `usage` is a plain struct the call fills; the pid is our own child,
@@ -42,9 +81,10 @@ fn peak_memory(args: &[&str]) -> (String, u64) {
     assert_eq!(reaped, pid, "wait4 reaps pegasus");
     assert!(
         libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
-        "pegasus {args:?} failed: {stderr}"
+        "pegasus {joined:?} failed: {stderr}"
     );
-    (stdout, usage.ru_maxrss as u64 * 1024)
+    println!("stdout {}", stdout.lines().next().unwrap_or_default());
+    println!("peak {}", usage.ru_maxrss as u64 * 1024);
 }
 
 /// The issue's own case: two million one-step scenarios, which kept at 2.3 times

@@ -305,8 +305,9 @@ fn run_group<S: LaneSimulator, L: Lane>(
                     &mut lanes.outputs,
                     &mut lanes.action,
                 );
-                let transition = sim.step_lanes(
+                let transition = sim.step_observed(
                     state,
+                    &lanes.observation,
                     &lanes.action,
                     &lanes.env_noise[env_noise..env_noise + env_draws],
                 );

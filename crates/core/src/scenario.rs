@@ -477,7 +477,10 @@ fn allocation(n: usize) -> usize {
     const PAGE: usize = 4096;
     match n {
         0 => 0,
-        n if n >= MMAP_THRESHOLD => n.saturating_add(16).next_multiple_of(PAGE),
+        n if n >= MMAP_THRESHOLD => n
+            .saturating_add(16)
+            .checked_next_multiple_of(PAGE)
+            .unwrap_or(usize::MAX),
         n => n.saturating_add(8).next_multiple_of(16).max(32),
     }
 }

@@ -129,6 +129,21 @@ pub trait LaneSimulator: Simulator {
     fn observe_lanes<L: Lane>(&self, state: &[L], observation: &mut [L]);
     /// [`Simulator::step`] for a lane of states.
     fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L>;
+    /// [`LaneSimulator::step_lanes`], given also `observation`, what
+    /// [`LaneSimulator::observe_lanes`] made of this very state: a step that needs
+    /// what its observation computed (pendulum's sin θ) takes it from there instead of
+    /// computing it twice. It must give `step_lanes`'s bits.
+    #[inline(always)]
+    fn step_observed<L: Lane>(
+        &self,
+        state: &mut [L],
+        observation: &[L],
+        action: &[L],
+        noise: &[L],
+    ) -> LaneTransition<L> {
+        let _ = observation;
+        self.step_lanes(state, action, noise)
+    }
 }
 
 /// Why a state or an action given from outside was refused. The message names the

@@ -153,6 +153,33 @@ impl LaneSimulator for Pendulum {
 
     #[inline(always)]
     fn step_lanes<L: Lane>(&self, state: &mut [L], action: &[L], noise: &[L]) -> LaneTransition<L> {
+        let sin_theta = math::sin(state[0]);
+        self.step_from(sin_theta, state, action, noise)
+    }
+
+    /// The observation holds sin θ already (the same bits: `sin` is `sin_cos`'s).
+    #[inline(always)]
+    fn step_observed<L: Lane>(
+        &self,
+        state: &mut [L],
+        observation: &[L],
+        action: &[L],
+        noise: &[L],
+    ) -> LaneTransition<L> {
+        self.step_from(observation[1], state, action, noise)
+    }
+}
+
+impl Pendulum {
+    /// One step from `state`, whose angle's sine is `sin_theta`.
+    #[inline(always)]
+    fn step_from<L: Lane>(
+        &self,
+        sin_theta: L,
+        state: &mut [L],
+        action: &[L],
+        noise: &[L],
+    ) -> LaneTransition<L> {
         let (theta, theta_dot) = (state[0], state[1]);
         // gymnasium's action space is float32, and under NumPy 2's promotion rules the
         // terms in `u` stay float32: `3/(m l²)·u` and `0.001·u²` are float32 products
@@ -168,7 +195,7 @@ impl LaneSimulator for Pendulum {
         let torque_term = (u * f64::from(torque_gain as f32)).round_to_f32()
             + noise[0] * (torque_gain * self.config.torque_noise_std);
         let gravity_gain = 3.0 * self.config.g / (2.0 * LENGTH);
-        let theta_dot = theta_dot + (math::sin(theta) * gravity_gain + torque_term) * DT;
+        let theta_dot = theta_dot + (sin_theta * gravity_gain + torque_term) * DT;
         let theta_dot = theta_dot.clamp(L::splat(-MAX_SPEED), L::splat(MAX_SPEED));
         state[0] = theta + theta_dot * DT;
         state[1] = theta_dot;

@@ -8,6 +8,8 @@
 //!   [`Lane`] from IEEE-exact operations only (`+ − × ÷ √`, comparisons, bit
 //!   moves). libm is never called, so results do not depend on the machine's libm,
 //!   and a lane's value never depends on its width or its neighbours.
+//! - [`Counted`]: the lane of width 1 that counts what a kernel computes, class by
+//!   class ([`count`]): the operations of a step, for its roofline.
 //! - [`Isa`] and [`dispatch`]: the widest instruction set this CPU has, chosen at run
 //!   time, for a [`LaneKernel`].
 //!
@@ -27,10 +29,12 @@
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+mod counted;
 mod isa;
 mod lane;
 pub mod math;
 mod pair;
 
+pub use counted::{Counted, CountedMask, Operations, count};
 pub use isa::{Isa, LaneKernel, dispatch};
 pub use lane::{Lane, Mask};
