@@ -1,8 +1,8 @@
 //! Each environment's kernel against its roofline on this core: what the step
 //! computes, counted from the code, against what the core can compute, measured.
 //!
-//! - **The step's operations**: one environment step, its policy's action and the
-//!   kernel's bookkeeping, run on [`Counted`] lanes along a real episode, averaged
+//! - **The step's operations**: one environment step (as the kernel runs it, given
+//!   its observation), its policy's action and the kernel's bookkeeping, run on [`Counted`] lanes along a real episode, averaged
 //!   per step: arithmetic (`+ − × neg`), divisions and square roots, and the rest
 //!   (comparisons, selects, mask logic, f32 roundings, bit moves).
 //! - **The core's peak**, per instruction set: independent chains of `x · a + b`
@@ -181,7 +181,10 @@ fn average<S: LaneSimulator>(sim: &S, policy: &PolicyClass, theta: &[f64]) -> Op
                 &mut scratch,
                 &mut action,
             );
-            ended = sim.step_lanes(&mut state, &action, &env_noise).terminated.0;
+            ended = sim
+                .step_observed(&mut state, &observation, &action, &env_noise)
+                .terminated
+                .0;
         });
         total.arithmetic += ops.arithmetic;
         total.divisions += ops.divisions;
