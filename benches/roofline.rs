@@ -7,9 +7,9 @@
 //!   (comparisons, selects, mask logic, f32 roundings, bit moves).
 //! - **The core's peak**, per instruction set: independent chains of `x · a + b`
 //!   (arithmetic) and of `a / x` (divisions), as many as keep the units busy.
-//! - **The bound**: a step needs `(arithmetic + rest) / peak + divisions / peak÷`
-//!   seconds per lane at best (every operation is one vector instruction; the divider
-//!   runs beside the other units, so the larger of the two terms bounds), and the
+//! - **The bound**: a step needs the larger of `(arithmetic + rest) / peak` and
+//!   `divisions / peak÷` seconds per lane at best (every operation is one vector
+//!   instruction; the divider runs beside the other units), and the
 //!   kernel's rate (`pegasus bench --kernels`, K = 16 × 256) is a fraction of it.
 //!
 //! Memory is not the bound: a step reads each of its draws from a tape shared by 16
@@ -214,9 +214,10 @@ fn peak(isa: Isa, unit: Unit) -> f64 {
     rates[2]
 }
 
-/// Independent chains enough to cover each unit's latency (4 cycles for an add or a
-/// multiply, 13 for a division) at the widest issue rate.
-const CHAINS: usize = 12;
+/// Independent chains enough to cover each unit's latency (3–4 cycles for an add or a
+/// multiply, 13 for a division) at the widest issue rate, and few enough to stay in
+/// registers: 12 registers' worth (a lane of pairs is two registers).
+const REGISTERS: usize = 12;
 const ROUNDS: usize = 2_000_000;
 
 struct Peak {
@@ -227,6 +228,18 @@ impl LaneKernel for Peak {
     type Output = f64;
     #[inline(always)]
     fn run<L: Lane>(self) -> f64 {
+        if L::WIDTH == 1 {
+            self.chains::<L, REGISTERS>()
+        } else {
+            self.chains::<L, { REGISTERS / 2 }>()
+        }
+    }
+}
+
+impl Peak {
+    /// The rate with `CHAINS` independent chains of `L`.
+    #[inline(always)]
+    fn chains<L: Lane, const CHAINS: usize>(self) -> f64 {
         let (a, b) = (L::splat(black_box(0.5)), L::splat(black_box(1.0)));
         let mut x: [L; CHAINS] = std::array::from_fn(|i| L::splat(1.0 + i as f64 / 64.0));
         let start = Instant::now();

@@ -281,9 +281,12 @@ fn the_noise_cache_changes_no_bits() {
         on_every_backend(
             "noise cache",
             |e| {
-                // Twice: the second batch replays kept noise when it fits.
+                // Three times: the second batch keeps noise where it fits, the
+                // third replays it.
                 let first = batch_bits(e, &spec.scenarios, &thetas);
-                assert_eq!(first, batch_bits(e, &spec.scenarios, &thetas));
+                for _ in 0..2 {
+                    assert_eq!(first, batch_bits(e, &spec.scenarios, &thetas));
+                }
                 results.push(first.clone());
                 first
             },

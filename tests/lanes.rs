@@ -112,12 +112,16 @@ fn every_kernel_gives_the_scalar_bits_on_every_environment() {
                 for &isa in &isas {
                     let lanes = task.with_isa(isa);
                     let mut cache = NoiseCache::new(usize::MAX);
-                    for pass in ["drawn", "kept"] {
+                    // A first pass keeps nothing, the second keeps, the third replays.
+                    for pass in ["drawn", "kept", "replayed"] {
                         let (got, got_steps) =
                             payoffs(&lanes, &scenarios, &thetas, range.clone(), &mut cache);
                         assert_eq!(bits(&got), bits(&expected), "{what}: {isa}, noise {pass}");
                         assert_eq!(got_steps, steps, "{what}: {isa} steps");
                         compared += 1;
+                        if pass == "kept" {
+                            assert!(cache.bytes() > 0, "{what}: {isa}: nothing kept");
+                        }
                     }
                 }
             }
@@ -125,7 +129,7 @@ fn every_kernel_gives_the_scalar_bits_on_every_environment() {
     }
     // 7 environments, 3 or 4 policy kinds, 4 scenario ranges, every instruction set.
     assert!(
-        compared >= 7 * 3 * 4 * 2 * isas.len(),
+        compared >= 7 * 3 * 4 * 3 * isas.len(),
         "{compared} comparisons"
     );
 }

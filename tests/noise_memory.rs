@@ -48,6 +48,10 @@ const CHILD_ARGS: &str = "PEGASUS_TEST_PEAK_OF";
 /// arguments in `PEGASUS_TEST_PEAK_OF` and prints its stdout's first line and its peak.
 #[test]
 #[ignore = "run by peak_memory, in a process of its own"]
+#[expect(
+    clippy::zombie_processes,
+    reason = "reaped by wait4, which gives its rusage"
+)]
 fn peak_of_child() {
     let Ok(joined) = std::env::var(CHILD_ARGS) else {
         return;
@@ -58,20 +62,20 @@ fn peak_of_child() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("pegasus starts");
+    // Both pipes at once: a full stderr pipe would block pegasus while stdout is read.
+    let mut errors = child.stderr.take().expect("piped");
+    let stderr = std::thread::spawn(move || {
+        let mut text = String::new();
+        errors.read_to_string(&mut text).map(|_| text)
+    });
     let mut stdout = String::new();
-    let mut stderr = String::new();
     child
         .stdout
         .take()
         .expect("piped")
         .read_to_string(&mut stdout)
         .expect("text");
-    child
-        .stderr
-        .take()
-        .expect("piped")
-        .read_to_string(&mut stderr)
-        .expect("text");
+    let stderr = stderr.join().expect("the reader").expect("text");
     let pid = child.id() as libc::pid_t;
     let mut status = 0;
     // SAFETY: `usage` is a plain struct the call fills; the pid is our own child,
@@ -87,8 +91,9 @@ fn peak_of_child() {
     println!("peak {}", usage.ru_maxrss as u64 * 1024);
 }
 
-/// The issue's own case: two million one-step scenarios, which kept at 2.3 times
-/// their budget. An evaluation is one pass over its scenarios and keeps nothing.
+/// Two million one-step scenarios, where a kept scenario's struct is most of what it
+/// holds: an evaluation is one pass over its scenarios and keeps nothing, at any
+/// budget.
 #[test]
 fn an_evaluation_stays_within_its_noise_budget_at_every_budget() {
     let scratch = Scratch::new("noise-memory-eval");
@@ -97,6 +102,7 @@ fn an_evaluation_stays_within_its_noise_budget_at_every_budget() {
         r#"{"kind":"linear","input_dim":4,"output_dim":1,"weights":[[0.02,-0.1,0.2,0.05]],"bias":[0.0],"env":"cartpole"}"#,
     );
     let mut values = Vec::new();
+    let mut nothing_kept = None;
     for mib in ["0", "64", "256", "512", "2048"] {
         let (stdout, peak) = peak_memory(&[
             "eval",
@@ -121,14 +127,19 @@ fn an_evaluation_stays_within_its_noise_budget_at_every_budget() {
             peak <= budget + SLACK_BYTES,
             "--noise-memory {mib}: peak {peak} bytes"
         );
+        let without = *nothing_kept.get_or_insert(peak);
+        assert!(
+            peak <= without + (8 << 20),
+            "--noise-memory {mib}: peak {peak} bytes against {without} keeping nothing"
+        );
         let json: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON object");
         values.push(json["objective"].as_f64().expect("an objective").to_bits());
     }
     assert!(values.windows(2).all(|w| w[0] == w[1]), "{values:?}");
 }
 
-/// Training passes over its scenarios batch after batch: from the second pass on it
-/// keeps what fits. Pendulum's episodes all run their 200 steps, so every kept
+/// Training passes over its scenarios batch after batch: the second keeps what fits,
+/// the later ones replay it (Nelder–Mead's 24 evaluations take at least four batches). Pendulum's episodes all run their 200 steps, so every kept
 /// scenario holds its whole tape.
 #[test]
 fn training_keeps_noise_up_to_its_budget_and_the_same_policy_comes_out() {

@@ -1,8 +1,11 @@
-//! The payoff kernel over lanes: `L` scenarios of one candidate stepped together.
+//! The payoff kernel over lanes: `L` scenarios stepped together, for every candidate
+//! of a batch at each step.
 //!
 //! A block of `L` consecutive scenarios is reset one by one into structure-of-arrays
-//! lanes, then observed, acted on and stepped together until every episode has
-//! ended. An ended episode's lane is masked: it keeps computing, but nothing it
+//! lanes, once per candidate, then every candidate's lanes are observed, acted on and
+//! stepped in turn, step after step, until every episode has ended: the candidates'
+//! rollouts are independent, so the core overlaps them, and they share the block's
+//! noise, moved into lanes a chunk of steps at a time. An ended episode's lane is masked: it keeps computing, but nothing it
 //! computes reaches its total, its step count or its noise tapes, so a lane's payoff
 //! depends on its own scenario only. The lanes of a last, short block replay the
 //! block's first scenario and are masked from the start.
@@ -89,7 +92,7 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
         assert_eq!(out.len(), thetas.len() / dim * len, "payoff buffer size");
         assert!(range.end <= scenarios.count, "range past the scenario set");
 
-        let bytes = task.noise_bytes_per_scenario();
+        let shape = task.noise_shape();
         let candidates = thetas.len() / dim;
         let blocks = blocks_per_group(candidates);
         let mut lanes = LaneWorkspace::<L>::new(sim, task.policy(), blocks, candidates);
@@ -101,7 +104,7 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
             let end = (start + blocks * L::WIDTH).min(range.end);
             group.clear();
             for j in start..end {
-                let kept = cache.take(scenarios, j, bytes);
+                let kept = cache.take(scenarios, j, shape);
                 group.push(kept.unwrap_or_else(|| task.noise(sim, scenarios, j)));
             }
             steps += run_group(sim, task, thetas, &mut group, &mut lanes, &mut payoffs);

@@ -92,7 +92,7 @@ pub use policy::{
 pub use reduction::{Cell, NodeId, Reduced, TreeMerger, piece_level, pieces};
 pub use rollout::{Episode, Horizon, Workspace, rollout, rollout_observed};
 pub use scenario::{
-    Channel, Draws, MAX_SCENARIOS, NoiseTape, ScenarioNoise, ScenarioSet, Split, slices,
+    Channel, Draws, MAX_SCENARIOS, NoiseShape, NoiseTape, ScenarioNoise, ScenarioSet, Split, slices,
 };
 pub use schedule::PieceQueues;
 pub use simulator::{

@@ -1,30 +1,39 @@
 //! [`NoiseCache`]: the scenario noise a worker keeps between batches, within a byte
 //! budget, from the second pass over a scenario set on.
 
-use crate::scenario::{ScenarioNoise, ScenarioSet};
+use crate::scenario::{NoiseShape, ScenarioNoise, ScenarioSet};
+
+/// Scenario sets held at once: a run's training set and the held-out set it checks
+/// its best policy on, so that a check does not throw the training noise away.
+const SETS_HELD: usize = 2;
 
 /// Keeps the noise of the scenarios a worker computed, for the batches that come
 /// back to them, as long as it fits a byte budget.
 ///
 /// Every candidate of every batch replays the same scenarios, so drawing their
 /// numbers once per run rather than once per batch saves the generator's work; the
-/// budget bounds the memory this takes. Noise is kept only from the second pass over
-/// a scenario set on: a run of one batch (`eval`) never pays for memory it cannot
-/// reuse. The first scenarios of the worker's pass are kept, up to the budget; the
-/// rest are drawn once per batch and shared by the batch's candidates. Schedulers
-/// give a worker the same pieces batch after batch where they can, so what it keeps
-/// is what it needs.
+/// budget bounds the memory this takes. A first pass over a set keeps nothing, so a
+/// run of one batch (`eval`) pays for no memory it cannot reuse; the second pass
+/// keeps what fits, the first scenarios it meets, and the third and later passes
+/// replay them. A pass starts again when a scenario at or before the last one asked
+/// for is asked for: work stealing, which hands a thread earlier scenarios within a
+/// batch, can start it early, within the budget all the same. Schedulers give a
+/// worker the same pieces batch after batch where they can, so what it keeps is what
+/// it needs.
 #[derive(Debug, Default)]
 pub struct NoiseCache {
     budget: usize,
-    held: Option<Held>,
+    /// The sets held, the most recently used last.
+    held: Vec<Held>,
 }
 
-/// What a cache holds for its current scenario set.
+/// What a cache holds for one scenario set.
 #[derive(Debug)]
 struct Held {
     set: ScenarioSet,
-    /// What one kept scenario takes at most ([`ScenarioNoise::footprint`]).
+    /// The draws of the task whose noise this is: noise of another task is not kept.
+    shape: NoiseShape,
+    /// What one kept scenario takes at most ([`NoiseShape::footprint`]).
     bytes: usize,
     /// The first scenario of the first pass: slot `k` is scenario `first + k`.
     first: usize,
@@ -50,28 +59,35 @@ enum Slot {
 impl NoiseCache {
     /// A cache that keeps at most `budget` bytes of noise (0 keeps nothing).
     pub fn new(budget: usize) -> NoiseCache {
-        NoiseCache { budget, held: None }
+        NoiseCache {
+            budget,
+            held: Vec::new(),
+        }
     }
 
-    /// Scenario `index`'s kept noise, if there is any, for a rollout to use and give
-    /// back with [`NoiseCache::keep`]. `bytes` is the task's
-    /// [`ScenarioNoise::footprint`].
+    /// Scenario `index`'s kept noise, if there is any, for a rollout of a task whose
+    /// noise has `shape` to use and give back with [`NoiseCache::keep`].
     pub(crate) fn take(
         &mut self,
         set: &ScenarioSet,
         index: usize,
-        bytes: usize,
+        shape: NoiseShape,
     ) -> Option<ScenarioNoise> {
+        let bytes = shape.footprint();
         if bytes > self.budget {
             return None;
         }
-        let held = match &mut self.held {
-            Some(held) if held.set == *set && held.bytes == bytes => held,
-            _ => {
-                self.held = Some(Held::new(*set, bytes, index));
-                return None;
+        let Some(at) = self.position(set, shape) else {
+            if self.held.len() == SETS_HELD {
+                self.held.remove(0);
             }
+            self.held.push(Held::new(*set, shape, bytes, index));
+            return None;
         };
+        // The most recently used set goes last: a third set replaces the other one.
+        let last = self.held.len() - 1;
+        self.held.swap(at, last);
+        let held = &mut self.held[last];
         if index <= held.last {
             held.repeated = true;
         }
@@ -90,9 +106,14 @@ impl NoiseCache {
     /// Gives scenario `index`'s noise back after its rollouts: it is kept if its slot
     /// was kept before, or if this is a repeated pass and it fits the budget.
     pub(crate) fn keep(&mut self, set: &ScenarioSet, index: usize, noise: ScenarioNoise) {
-        let Some(held) = self.held.as_mut().filter(|held| held.set == *set) else {
+        let Some(at) = self.position(set, noise.shape()) else {
             return;
         };
+        let others: usize = (self.held.iter().enumerate())
+            .filter(|&(i, _)| i != at)
+            .map(|(_, held)| held.held_bytes)
+            .sum();
+        let held = &mut self.held[at];
         let Some(k) = index.checked_sub(held.first) else {
             return;
         };
@@ -106,7 +127,10 @@ impl NoiseCache {
         // The slots up to `k` are a table, counted too: twice their size, as a growing
         // vector holds up to twice what it uses.
         let grown = (k + 1).saturating_sub(held.slots.len()) * 2 * size_of::<Slot>();
-        if held.held_bytes + grown + held.bytes > self.budget {
+        let needed = (others.saturating_add(held.held_bytes))
+            .saturating_add(grown)
+            .saturating_add(held.bytes);
+        if needed > self.budget {
             return;
         }
         if k >= held.slots.len() {
@@ -121,20 +145,25 @@ impl NoiseCache {
 
     /// Bytes of noise currently held.
     pub fn bytes(&self) -> usize {
-        self.held.as_ref().map_or(0, |held| {
-            let kept = held.slots.iter().map(|slot| match slot {
-                Slot::Kept(noise) => noise.bytes(),
-                Slot::Empty | Slot::Out => 0,
-            });
-            kept.sum()
+        let kept = self.held.iter().flat_map(|held| &held.slots);
+        kept.map(|slot| match slot {
+            Slot::Kept(noise) => noise.bytes(),
+            Slot::Empty | Slot::Out => 0,
         })
+        .sum()
+    }
+
+    /// Where the noise of `set` for tasks of `shape` is held.
+    fn position(&self, set: &ScenarioSet, shape: NoiseShape) -> Option<usize> {
+        (self.held.iter()).position(|held| held.set == *set && held.shape == shape)
     }
 }
 
 impl Held {
-    fn new(set: ScenarioSet, bytes: usize, first: usize) -> Held {
+    fn new(set: ScenarioSet, shape: NoiseShape, bytes: usize, first: usize) -> Held {
         Held {
             set,
+            shape,
             bytes,
             first,
             last: first,
@@ -162,8 +191,15 @@ mod tests {
         )
     }
 
+    const SHAPE: NoiseShape = NoiseShape {
+        reset: Draws::uniforms(2),
+        env_step: Draws::normals(1),
+        policy_step: Draws::NONE,
+        horizon: HORIZON,
+    };
+
     fn footprint() -> usize {
-        ScenarioNoise::footprint(Draws::uniforms(2), Draws::normals(1), Draws::NONE, HORIZON)
+        SHAPE.footprint()
     }
 
     /// One pass over the scenarios of `set`, as a batch makes it: the indices of
@@ -171,7 +207,7 @@ mod tests {
     fn pass(cache: &mut NoiseCache, set: &ScenarioSet) -> Vec<usize> {
         let mut handed = Vec::new();
         for j in 0..set.count {
-            let kept = cache.take(set, j, footprint());
+            let kept = cache.take(set, j, SHAPE);
             if kept.is_some() {
                 handed.push(j);
             }
@@ -208,13 +244,42 @@ mod tests {
             vec![0, 1, 2, 3, 4],
             "and keeps them"
         );
-        let other = ScenarioSet::heldout(1, 20);
+        // A held-out check on another set keeps the training noise.
+        let heldout = ScenarioSet::heldout(1, 20);
+        let none = Vec::<usize>::new();
+        assert_eq!(pass(&mut cache, &heldout), none, "a new set starts over");
         assert_eq!(
-            pass(&mut cache, &other),
-            Vec::<usize>::new(),
-            "a new set starts over"
+            pass(&mut cache, &set),
+            vec![0, 1, 2, 3, 4],
+            "the first set is kept"
         );
-        assert_eq!(cache.bytes(), 0);
+        // A third set replaces the least recently used one.
+        pass(&mut cache, &ScenarioSet::training(9, 20));
+        assert_eq!(pass(&mut cache, &set), vec![0, 1, 2, 3, 4], "still kept");
+        assert_eq!(pass(&mut cache, &heldout), none, "replaced");
+    }
+
+    #[test]
+    fn noise_of_another_task_is_neither_kept_nor_handed_out() {
+        let set = ScenarioSet::training(4, 6);
+        let mut cache = NoiseCache::new(1 << 20);
+        for _ in 0..2 {
+            pass(&mut cache, &set);
+        }
+        let longer = NoiseShape {
+            horizon: HORIZON + 1,
+            ..SHAPE
+        };
+        assert!(cache.take(&set, 0, longer).is_none(), "another horizon");
+        let other = set.noise(
+            0,
+            SHAPE.reset,
+            SHAPE.env_step,
+            SHAPE.policy_step,
+            HORIZON + 1,
+        );
+        cache.keep(&set, 0, other);
+        assert_eq!(pass(&mut cache, &set), vec![0, 1, 2, 3, 4, 5]);
     }
 
     #[test]
@@ -224,7 +289,7 @@ mod tests {
         for _ in 0..2 {
             pass(&mut cache, &set);
         }
-        let mut kept = cache.take(&set, 1, footprint()).expect("kept");
+        let mut kept = cache.take(&set, 1, SHAPE).expect("kept");
         let mut fresh = noise(&set, 1);
         for t in [0, 50, 99] {
             assert_eq!(kept.tapes().0.step(t), fresh.tapes().0.step(t));

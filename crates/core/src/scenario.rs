@@ -108,6 +108,27 @@ impl Draws {
     }
 }
 
+/// What one scenario's noise holds: the draws of a reset, of a step on each channel,
+/// and the steps. Two tasks with the same shape draw the same numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct NoiseShape {
+    /// The simulator's reset draws.
+    pub reset: Draws,
+    /// The simulator's draws per step.
+    pub env_step: Draws,
+    /// The policy's draws per step.
+    pub policy_step: Draws,
+    /// Steps at most.
+    pub horizon: usize,
+}
+
+impl NoiseShape {
+    /// [`ScenarioNoise::footprint`] of this shape.
+    pub fn footprint(self) -> usize {
+        ScenarioNoise::footprint(self.reset, self.env_step, self.policy_step, self.horizon)
+    }
+}
+
 /// `count` scenarios from one seed, in one split.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct ScenarioSet {
@@ -247,6 +268,7 @@ impl ScenarioSet {
         reset_values.extend(numbers[..reset.uniforms].iter().map(|&x| uniform(x)));
         reset_values.extend(numbers[reset.uniforms..].iter().map(|&x| normal(x)));
         ScenarioNoise {
+            reset_draws: reset,
             reset: reset_values,
             env: NoiseTape::new(env_stream, env_step, horizon),
             policy: NoiseTape::new(self.stream(index, Channel::Policy), policy_step, horizon),
@@ -414,6 +436,7 @@ impl NoiseTape {
 /// Everything random about one scenario: the reset draws and the two step tapes.
 #[derive(Clone, Debug)]
 pub struct ScenarioNoise {
+    reset_draws: Draws,
     reset: Vec<f64>,
     env: NoiseTape,
     policy: NoiseTape,
@@ -423,6 +446,16 @@ impl ScenarioNoise {
     /// The simulator's reset draws.
     pub fn reset(&self) -> &[f64] {
         &self.reset
+    }
+
+    /// What it holds: its draws per reset and step, and its horizon.
+    pub fn shape(&self) -> NoiseShape {
+        NoiseShape {
+            reset: self.reset_draws,
+            env_step: self.env.per_step,
+            policy_step: self.policy.per_step,
+            horizon: self.env.horizon,
+        }
     }
 
     /// Both tapes, for one step of a rollout: `(environment, policy)`.
@@ -471,17 +504,22 @@ impl ScenarioNoise {
 }
 
 /// The bytes glibc's malloc takes for a request of `n`: a chunk of `n` and its 8-byte
-/// header rounded up to 16, at least 32; from 128 KiB on, whole pages of their own.
+/// header rounded up to 16, at least 32; a chunk of 128 KiB or more is mapped on its
+/// own, in whole pages with 8 bytes more.
 fn allocation(n: usize) -> usize {
     const MMAP_THRESHOLD: usize = 128 * 1024;
     const PAGE: usize = 4096;
-    match n {
-        0 => 0,
-        n if n >= MMAP_THRESHOLD => n
-            .saturating_add(16)
+    if n == 0 {
+        return 0;
+    }
+    let chunk = n.saturating_add(8 + 15) & !15;
+    if chunk >= MMAP_THRESHOLD {
+        chunk
+            .saturating_add(8)
             .checked_next_multiple_of(PAGE)
-            .unwrap_or(usize::MAX),
-        n => n.saturating_add(8).next_multiple_of(16).max(32),
+            .unwrap_or(usize::MAX)
+    } else {
+        chunk.max(32)
     }
 }
 
@@ -518,7 +556,7 @@ mod tests {
             );
             assert!(
                 held > size_of::<ScenarioNoise>(),
-                "the struct is most of a short horizon"
+                "horizon {horizon}: a kept scenario holds numbers besides its struct"
             );
         }
     }

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use crate::noise_cache::NoiseCache;
 use crate::policy::{PolicyClass, StepView};
 use crate::rollout::{Episode, Horizon, Workspace, rollout, rollout_observed};
-use crate::scenario::{ScenarioNoise, ScenarioSet};
+use crate::scenario::{NoiseShape, ScenarioNoise, ScenarioSet};
 use crate::simulator::Simulator;
 use pegasus_lanes::Isa;
 
@@ -221,16 +221,21 @@ impl Task {
         self.policy.param_count()
     }
 
+    /// What one scenario's noise holds for this task.
+    pub fn noise_shape(&self) -> NoiseShape {
+        let sim = self.simulator();
+        NoiseShape {
+            reset: sim.reset_draws(),
+            env_step: sim.step_draws(),
+            policy_step: self.policy.step_draws(),
+            horizon: self.horizon.steps,
+        }
+    }
+
     /// The most memory one scenario's kept noise takes (see
     /// [`ScenarioNoise::footprint`]).
     pub fn noise_bytes_per_scenario(&self) -> usize {
-        let sim = self.simulator();
-        ScenarioNoise::footprint(
-            sim.reset_draws(),
-            sim.step_draws(),
-            self.policy.step_draws(),
-            self.horizon.steps,
-        )
+        self.noise_shape().footprint()
     }
 
     /// The payoffs of the candidates `thetas` (`K × dim`, row after row) on the
@@ -367,9 +372,9 @@ fn payoffs_of<S: Simulator>(sim: &S, request: BatchRange<'_>) -> u64 {
         }
         after_scenario();
     };
-    let bytes = task.noise_bytes_per_scenario();
+    let shape = task.noise_shape();
     for j in range.clone() {
-        let kept = cache.take(scenarios, j, bytes);
+        let kept = cache.take(scenarios, j, shape);
         let mut noise = kept.unwrap_or_else(|| task.noise(sim, scenarios, j));
         run(j, &mut noise);
         cache.keep(scenarios, j, noise);

@@ -122,6 +122,8 @@ impl Lane for Counted {
         Counted(self.0.abs())
     }
     fn round_to_f32(self) -> Counted {
+        // Two conversions: to f32 and back.
+        other();
         other();
         Counted(self.0.round_to_f32())
     }
@@ -164,9 +166,12 @@ impl Lane for Counted {
         Counted(f64::exp2_int(k.0))
     }
     fn split_exponent(self) -> (Counted, Counted) {
-        // Masks, an or, and the exponent's conversion (a subtraction).
-        other();
-        other();
+        // The mantissa's and and or, the exponent's shift, and and or, then two
+        // subtractions that make it a number.
+        for _ in 0..5 {
+            other();
+        }
+        arithmetic();
         arithmetic();
         let (m, e) = self.0.split_exponent();
         (Counted(m), Counted(e))

@@ -17,9 +17,9 @@ pub trait LaneKernel {
 pub enum Isa {
     /// One scenario at a time, in `f64` (no lanes): any CPU.
     Scalar,
-    /// 4 lanes in 256-bit registers (x86-64 since 2013).
+    /// 8 lanes in pairs of 256-bit registers (x86-64 since 2013).
     Avx2,
-    /// 8 lanes in 512-bit registers.
+    /// 16 lanes in pairs of 512-bit registers.
     Avx512,
 }
 

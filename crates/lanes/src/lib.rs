@@ -2,8 +2,9 @@
 //! f64 in every lane width and on every instruction set.
 //!
 //! - [`Lane`]: what a kernel computes with. `f64` is the lane of width 1 (what
-//!   `pegasus sim step` runs); the lanes of AVX2 (4 scenarios) and AVX-512 (8) are
-//!   vector registers, private to this crate, that only [`dispatch`] hands a kernel.
+//!   `pegasus sim step` runs); the lanes of AVX2 (8 scenarios) and AVX-512 (16) are
+//!   pairs of vector registers, private to this crate, that only [`dispatch`] hands
+//!   a kernel.
 //! - [`math`]: `sin`, `cos`, `exp`, `ln`, `tanh` and the rest, written once over
 //!   [`Lane`] from IEEE-exact operations only (`+ − × ÷ √`, comparisons, bit
 //!   moves). libm is never called, so results do not depend on the machine's libm,
