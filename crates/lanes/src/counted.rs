@@ -222,3 +222,43 @@ impl Mask for CountedMask {
         self.0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math;
+
+    #[test]
+    fn each_operation_is_counted_in_its_class() {
+        let ops = count(|| {
+            let x = Counted(1.5) + Counted(2.0) * 3.0;
+            let y = -(x / Counted(2.0)).sqrt();
+            let m = x.lt(y) | !y.ge(x);
+            let _ = Counted::select(m, x, y).round_to_f32();
+        });
+        assert_eq!(
+            ops,
+            Operations {
+                arithmetic: 3,
+                divisions: 2,
+                // Two comparisons, a not, an or, a select, and the rounding's two.
+                other: 7,
+            }
+        );
+        assert_eq!(ops.total(), 12);
+    }
+
+    /// A kernel on counted lanes computes what it computes on f64: the count changes
+    /// nothing.
+    #[test]
+    fn counted_lanes_give_the_f64_bits() {
+        for x in [0.3, -2.5, 7.0, 1e-8, 40.0] {
+            let mut counted = (Counted(0.0), Counted(0.0));
+            let ops = count(|| counted = math::sin_cos(Counted(x)));
+            let (s, c) = math::sin_cos(x);
+            assert_eq!(counted.0.0.to_bits(), s.to_bits());
+            assert_eq!(counted.1.0.to_bits(), c.to_bits());
+            assert!(ops.arithmetic > 10, "{x}: {ops:?}");
+        }
+    }
+}
