@@ -20,14 +20,15 @@ import argparse, json, os, statistics, subprocess, sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 VENVS = "target/peers"
+# cartpole's balancing policy (pegasus_envs::BALANCING_POLICY without its offset)
+BALANCING = "0.0422,0.8385,1.0983,4.1189"
 # pegasus id -> (gymnax id, steps per episode, gymnax weights)
 ENVS = {
-    "cartpole": ("CartPole-v1", 500, "0.0422,0.8385,1.0983,4.1189"),
+    "cartpole": ("CartPole-v1", 500, BALANCING),
     "pendulum": ("Pendulum-v1", 200, None),
     "mountaincar-continuous": ("MountainCarContinuous-v0", 999, None),
     "acrobot": ("Acrobot-v1", 500, None),
 }
-BALANCING = "0.0422,0.8385,1.0983,4.1189"
 VENV_PACKAGES = {
     "jax": ["jax[cpu]", "gymnax"],
     "gym": ["numpy", "gymnasium==1.4.0"],

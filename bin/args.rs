@@ -4,14 +4,11 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 use pegasus_cli::{
-    backend_kind, local_kind, optimizer_name, policy_kind, positive_count, progress_mode,
-    restart_scheme,
+    ShowArgs, backend_kind, local_kind, optimizer_name, policy_kind, positive_count, restart_scheme,
 };
 use pegasus_core::PolicyKind;
 use pegasus_optim::RestartScheme;
-use pegasus_session::{
-    BackendKind, FarmSettings, Hyperparameters, OptimizerName, PolicyChoice, ProgressMode,
-};
+use pegasus_session::{BackendKind, FarmSettings, Hyperparameters, OptimizerName, PolicyChoice};
 
 /// PEGASUS policy search: fix the simulator's random numbers in advance, then optimize
 /// the now-deterministic averaged payoff, in process or on a farm of worker processes.
@@ -331,33 +328,6 @@ pub struct TrainArgs {
     pub heldout_every: usize,
     #[command(flatten)]
     pub show: ShowArgs,
-}
-
-/// How a long command shows its progress on stderr and its result on stdout.
-#[derive(Debug, Args)]
-pub struct ShowArgs {
-    /// Print one JSON object.
-    #[arg(long)]
-    pub json: bool,
-    /// auto: a bar on a terminal, a line per batch otherwise; plain: a line per batch;
-    /// none: no progress, warnings still (`--progress` alone: plain).
-    #[arg(long, value_name = "HOW", default_value = "auto", num_args = 0..=1, default_missing_value = "plain", value_parser = progress_mode())]
-    pub progress: ProgressMode,
-    /// Print nothing but errors: no progress, no warnings, no result on stdout (train's
-    /// run directory holds its result; compare --svg and landscape --svg their plot).
-    #[arg(long, short, conflicts_with = "json")]
-    pub quiet: bool,
-}
-
-impl ShowArgs {
-    /// The progress mode, `--quiet` winning.
-    pub fn mode(&self) -> ProgressMode {
-        if self.quiet {
-            ProgressMode::Quiet
-        } else {
-            self.progress
-        }
-    }
 }
 
 #[derive(Debug, Args)]

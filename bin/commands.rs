@@ -7,8 +7,8 @@ use pegasus_farm::WorkerOptions;
 use pegasus_session::{BackendKind, BenchConfig, FlagValue, PolicyChoice, TrainConfig};
 
 use crate::args::{
-    BenchArgs, CompareArgs, EnvArgs, EvalArgs, LandscapeArgs, LqgOptimumArgs, PlotArgs, ShowArgs,
-    TrainArgs, WorkerArgs,
+    BenchArgs, CompareArgs, EnvArgs, EvalArgs, LandscapeArgs, LqgOptimumArgs, PlotArgs, TrainArgs,
+    WorkerArgs,
 };
 use crate::config;
 
@@ -22,17 +22,6 @@ const LINEAR: PolicyChoice<'static> = PolicyChoice::Class {
 /// Prints `report` as JSON or for people.
 fn show<T: serde::Serialize + std::fmt::Display>(report: &T, as_json: bool) -> Result<()> {
     Ok(pegasus_session::show(report, as_json)?)
-}
-
-/// Prints `report` as `--json` says, unless `--quiet`.
-fn show_unless_quiet<T: serde::Serialize + std::fmt::Display>(
-    report: &T,
-    shown: &ShowArgs,
-) -> Result<()> {
-    match shown.quiet {
-        true => Ok(()),
-        false => show(report, shown.json),
-    }
 }
 
 pub fn envs(as_json: bool) -> Result<()> {
@@ -65,7 +54,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let report = pegasus_session::evaluate_policy(
         &spec, &backend, &theta, &scenarios, payoffs, episodes, progress,
     )?;
-    show_unless_quiet(&report, &args.show)
+    Ok(args.show.print(&report)?)
 }
 
 /// `flags`: what `train` was given, for the run's `config.toml`.
@@ -87,7 +76,7 @@ pub fn train(args: &TrainArgs, flags: Vec<(String, FlagValue)>) -> Result<()> {
         progress: args.show.mode(),
         flags,
     })?;
-    show_unless_quiet(&summary, &args.show)
+    Ok(args.show.print(&summary)?)
 }
 
 pub fn compare(args: &CompareArgs) -> Result<()> {
@@ -103,7 +92,7 @@ pub fn compare(args: &CompareArgs) -> Result<()> {
         progress: args.show.mode(),
         svg: args.svg.as_deref(),
     })?;
-    show_unless_quiet(&comparison, &args.show)
+    Ok(args.show.print(&comparison)?)
 }
 
 pub fn plot(args: &PlotArgs) -> Result<()> {
@@ -129,7 +118,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             candidates: args.candidates,
             repeats: args.repeats,
         })?;
-        return show_unless_quiet(&report, &args.show);
+        return Ok(args.show.print(&report)?);
     }
     let (spec, thetas) = BenchConfig::workload(
         args.env.as_deref().unwrap_or("cartpole"),
@@ -149,7 +138,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         mpi: (args.backend == BackendKind::Mpi).then_some((args.local, args.workers)),
         progress: args.show.mode(),
     })?;
-    show_unless_quiet(&report, &args.show)
+    Ok(args.show.print(&report)?)
 }
 
 pub fn lqg_optimum(args: &LqgOptimumArgs) -> Result<()> {

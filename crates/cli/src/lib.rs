@@ -1,7 +1,8 @@
 //! What the `pegasus` binary does with clap beyond declaring its flags: the parse of
 //! the process's arguments ([`parse`]), errors as one line ([`error_line`]), the value
 //! parsers its flags share ([`one_of`], [`positive_count`], one per enum flag), and
-//! `train --config FILE` ([`expand`], [`resolved`]). `bin/`
+//! `train --config FILE` ([`expand`], [`resolved`]), and the output flags every long
+//! command shares ([`ShowArgs`]). `bin/`
 //! declares the flags and dispatches; this crate holds the logic, so it can be read and
 //! tested apart from the declarations.
 
@@ -10,6 +11,7 @@
 mod error_line;
 mod parse;
 mod parsers;
+mod show;
 mod train_config;
 
 pub use error_line::error_line;
@@ -18,4 +20,5 @@ pub use parsers::{
     backend_kind, local_kind, one_of, optimizer_name, policy_kind, positive_count, progress_mode,
     restart_scheme,
 };
+pub use show::ShowArgs;
 pub use train_config::{expand, resolved};

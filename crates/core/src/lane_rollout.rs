@@ -243,37 +243,15 @@ fn run_group<S: LaneSimulator, L: Lane>(
     lanes: &mut LaneWorkspace<L>,
     payoffs: &mut [L],
 ) -> u64 {
-    let policy = task.policy();
     let Horizon {
         steps: horizon,
         discount,
     } = task.horizon();
-    let dim = task.dim();
     let candidates = lanes.candidates;
-    let state_dim = sim.state_dim();
     let env_draws = sim.step_draws().total();
-    let policy_draws = policy.step_draws().total();
-    let blocks = group.len().div_ceil(L::WIDTH);
-    for (b, block) in group.chunks(L::WIDTH).enumerate() {
-        for i in 0..L::WIDTH {
-            let source = if i < block.len() { i } else { 0 };
-            sim.reset(block[source].reset(), &mut lanes.reset_state);
-            for c in 0..candidates {
-                let slot = b * candidates + c;
-                let state = &mut lanes.state[slot * state_dim..(slot + 1) * state_dim];
-                gather(state, i, &lanes.reset_state);
-            }
-        }
-        for c in 0..candidates {
-            let slot = b * candidates + c;
-            lanes.running[slot] = L::Mask::from_fn(|i| i < block.len());
-            lanes.total[slot] = L::splat(0.0);
-            lanes.taken[slot] = L::splat(0.0);
-        }
-    }
-    let slots = blocks * candidates;
+    let policy_draws = task.policy().step_draws().total();
+    reset_group(sim, group, lanes);
     let mut weight = 1.0;
-    let (zero, one) = (L::splat(0.0), L::splat(1.0));
     for t in 0..horizon {
         let mut any_running = false;
         let chunk_step = t % NOISE_CHUNK;
@@ -291,35 +269,13 @@ fn run_group<S: LaneSimulator, L: Lane>(
                 let policy_chunk = &mut lanes.policy_noise[b * NOISE_CHUNK * policy_draws..];
                 transpose_noise(block, running, steps, env_chunk, policy_chunk);
             }
-            let env_noise = (b * NOISE_CHUNK + chunk_step) * env_draws;
-            let policy_noise = (b * NOISE_CHUNK + chunk_step) * policy_draws;
-            for (c, theta) in thetas.chunks_exact(dim).enumerate() {
-                let slot = b * candidates + c;
-                let running = lanes.running[slot];
-                if !running.any() {
-                    continue;
-                }
-                let state = &mut lanes.state[slot * state_dim..(slot + 1) * state_dim];
-                sim.observe_lanes(state, &mut lanes.observation);
-                policy.act(
-                    theta,
-                    &lanes.observation,
-                    &lanes.policy_noise[policy_noise..policy_noise + policy_draws],
-                    &mut lanes.outputs,
-                    &mut lanes.action,
-                );
-                let transition = sim.step_observed(
-                    state,
-                    &lanes.observation,
-                    &lanes.action,
-                    &lanes.env_noise[env_noise..env_noise + env_draws],
-                );
-                // Adding zero leaves a total as it is (a sum from +0 is never −0), so
-                // an ended lane keeps its total without a masked store.
-                let reward = L::select(running, L::splat(weight) * transition.reward, zero);
-                lanes.total[slot] = lanes.total[slot] + reward;
-                lanes.taken[slot] = lanes.taken[slot] + L::select(running, one, zero);
-                lanes.running[slot] = running & !transition.terminated;
+            let step = b * NOISE_CHUNK + chunk_step;
+            let noise = NoiseAt {
+                env: step * env_draws..(step + 1) * env_draws,
+                policy: step * policy_draws..(step + 1) * policy_draws,
+            };
+            for (c, theta) in thetas.chunks_exact(task.dim()).enumerate() {
+                step_slot(sim, task, theta, b * candidates + c, weight, &noise, lanes);
             }
         }
         weight *= discount;
@@ -327,6 +283,93 @@ fn run_group<S: LaneSimulator, L: Lane>(
             break;
         }
     }
+    finish_group(sim, group.len(), lanes, payoffs)
+}
+
+/// Every candidate's lanes of each block of `group` set to the block's reset states;
+/// a last, short block's spare lanes to its first scenario's, masked from the start.
+#[inline(always)]
+fn reset_group<S: LaneSimulator, L: Lane>(
+    sim: &S,
+    group: &[ScenarioNoise],
+    lanes: &mut LaneWorkspace<L>,
+) {
+    let (candidates, state_dim) = (lanes.candidates, sim.state_dim());
+    for (b, block) in group.chunks(L::WIDTH).enumerate() {
+        for i in 0..L::WIDTH {
+            let source = if i < block.len() { i } else { 0 };
+            sim.reset(block[source].reset(), &mut lanes.reset_state);
+            for slot in b * candidates..(b + 1) * candidates {
+                let state = &mut lanes.state[slot * state_dim..(slot + 1) * state_dim];
+                gather(state, i, &lanes.reset_state);
+            }
+        }
+        for slot in b * candidates..(b + 1) * candidates {
+            lanes.running[slot] = L::Mask::from_fn(|i| i < block.len());
+            lanes.total[slot] = L::splat(0.0);
+            lanes.taken[slot] = L::splat(0.0);
+        }
+    }
+}
+
+/// Where a block's noise of the current step lies in the workspace's chunks.
+struct NoiseAt {
+    env: Range<usize>,
+    policy: Range<usize>,
+}
+
+/// One step of rollout `slot` (candidate `theta`), its reward weighted by `weight`;
+/// nothing if all its lanes have ended.
+#[inline(always)]
+fn step_slot<S: LaneSimulator, L: Lane>(
+    sim: &S,
+    task: &Task,
+    theta: &[f64],
+    slot: usize,
+    weight: f64,
+    noise: &NoiseAt,
+    lanes: &mut LaneWorkspace<L>,
+) {
+    let running = lanes.running[slot];
+    if !running.any() {
+        return;
+    }
+    let state_dim = sim.state_dim();
+    let state = &mut lanes.state[slot * state_dim..(slot + 1) * state_dim];
+    sim.observe_lanes(state, &mut lanes.observation);
+    task.policy().act(
+        theta,
+        &lanes.observation,
+        &lanes.policy_noise[noise.policy.clone()],
+        &mut lanes.outputs,
+        &mut lanes.action,
+    );
+    let transition = sim.step_observed(
+        state,
+        &lanes.observation,
+        &lanes.action,
+        &lanes.env_noise[noise.env.clone()],
+    );
+    // Adding zero leaves a total as it is (a sum from +0 is never −0), so an ended
+    // lane keeps its total without a masked store.
+    let zero = L::splat(0.0);
+    let reward = L::select(running, L::splat(weight) * transition.reward, zero);
+    lanes.total[slot] = lanes.total[slot] + reward;
+    lanes.taken[slot] = lanes.taken[slot] + L::select(running, L::splat(1.0), zero);
+    lanes.running[slot] = running & !transition.terminated;
+}
+
+/// The payoffs of a group of `scenarios` into `payoffs`, and the steps its rollouts
+/// took (the spare lanes of a short block not counted).
+#[inline(always)]
+fn finish_group<S: LaneSimulator, L: Lane>(
+    sim: &S,
+    scenarios: usize,
+    lanes: &LaneWorkspace<L>,
+    payoffs: &mut [L],
+) -> u64 {
+    let candidates = lanes.candidates;
+    let slots = scenarios.div_ceil(L::WIDTH) * candidates;
     let mut steps = 0;
     for (slot, payoff) in payoffs[..slots].iter_mut().enumerate() {
         let (total, taken) = (lanes.total[slot], lanes.taken[slot]);
@@ -334,7 +377,7 @@ fn run_group<S: LaneSimulator, L: Lane>(
             Payoff::Total => total,
             Payoff::Average => total / taken,
         };
-        let n = group.len() - (slot / candidates) * L::WIDTH;
+        let n = scenarios - (slot / candidates) * L::WIDTH;
         steps += (0..n.min(L::WIDTH))
             .map(|i| taken.get(i) as u64)
             .sum::<u64>();
