@@ -80,6 +80,17 @@ impl Blocks {
     /// advances the stream past them. All the blocks the requests need are computed
     /// together, [`LANES`] at a time, whichever stream they belong to.
     pub fn draw(&self, requests: &mut [(&mut Stream, &mut [u64])]) {
+        self.draw_as(requests, |x| x);
+    }
+
+    /// [`Blocks::draw`], each number stored as `convert` makes it: a draw written
+    /// straight where it is kept.
+    #[inline]
+    pub fn draw_as<T: Copy>(
+        &self,
+        requests: &mut [(&mut Stream, &mut [T])],
+        convert: impl Fn(u64) -> T,
+    ) {
         let spans: Vec<(u64, usize)> = requests
             .iter()
             .map(|(stream, out)| (stream.next, out.len()))
@@ -118,9 +129,11 @@ impl Blocks {
                 let r = piece.request;
                 let out = &mut requests[r].1[written[r]..written[r] + piece.take];
                 let number = |k: usize| {
-                    u64::from(words[2 * k][lane]) | (u64::from(words[2 * k + 1][lane]) << 32)
+                    convert(
+                        u64::from(words[2 * k][lane]) | (u64::from(words[2 * k + 1][lane]) << 32),
+                    )
                 };
-                if let Ok(block) = <&mut [u64; 8]>::try_from(&mut *out) {
+                if let Ok(block) = <&mut [T; 8]>::try_from(&mut *out) {
                     // A whole block, the common case: a fixed-size copy.
                     *block = std::array::from_fn(number);
                 } else {

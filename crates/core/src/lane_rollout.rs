@@ -9,11 +9,17 @@
 //! computes reaches its total, its step count or its noise tapes, so a lane's payoff
 //! depends on its own scenario only. The lanes of a last, short block replay the
 //! block's first scenario and are masked from the start.
+//!
+//! One candidate has no noise to share, and its lanes are refilled instead: a lane
+//! whose episode ends takes the range's next scenario ([`crate::lane_refill`]). Both
+//! feeds run the one loop of [`run_ticks`], so the step is compiled once per
+//! simulator and instruction set.
 
 use std::ops::Range;
 
 use pegasus_lanes::{Lane, LaneKernel, Mask};
 
+use crate::lane_refill::{Waiting, finish_lane, load_chunk, refill_slot};
 use crate::policy::{PolicyClass, StepView};
 use crate::rollout::{Episode, Horizon};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
@@ -70,59 +76,43 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
 
     #[inline(always)]
     fn run<L: Lane>(self) -> u64 {
-        let LanePayoffs {
-            sim,
-            request:
-                BatchRange {
-                    task,
-                    scenarios,
-                    thetas,
-                    range,
-                    cache,
-                    out,
-                    after_scenario,
-                },
-        } = self;
+        let LanePayoffs { sim, mut request } = self;
+        let BatchRange {
+            task,
+            scenarios,
+            thetas,
+            ..
+        } = request;
         let dim = task.dim();
         assert!(
             dim > 0 && thetas.len().is_multiple_of(dim),
             "a batch is K × {dim} numbers"
         );
-        let len = range.len();
-        assert_eq!(out.len(), thetas.len() / dim * len, "payoff buffer size");
-        assert!(range.end <= scenarios.count, "range past the scenario set");
+        let len = request.range.len();
+        assert_eq!(
+            request.out.len(),
+            thetas.len() / dim * len,
+            "payoff buffer size"
+        );
+        assert!(
+            request.range.end <= scenarios.count,
+            "range past the scenario set"
+        );
 
-        let shape = task.noise_shape();
         let candidates = thetas.len() / dim;
         let blocks = blocks_per_group(candidates);
-        let mut lanes = LaneWorkspace::<L>::new(sim, task.policy(), blocks, candidates);
-        let mut group: Vec<ScenarioNoise> = Vec::with_capacity(blocks * L::WIDTH);
-        let mut payoffs = vec![L::splat(0.0); blocks * candidates];
-        let mut steps = 0u64;
-        let mut start = range.start;
-        while start < range.end {
-            let end = (start + blocks * L::WIDTH).min(range.end);
-            group.clear();
-            for j in start..end {
-                let kept = cache.take(scenarios, j, shape);
-                group.push(kept.unwrap_or_else(|| task.noise(sim, scenarios, j)));
-            }
-            steps += run_group(sim, task, thetas, &mut group, &mut lanes, &mut payoffs);
-            for (b, block_start) in (start..end).step_by(L::WIDTH).enumerate() {
-                let n = (end - block_start).min(L::WIDTH);
-                for c in 0..candidates {
-                    let first = c * len + (block_start - range.start);
-                    let lane = payoffs[b * candidates + c];
-                    for (i, slot) in out[first..first + n].iter_mut().enumerate() {
-                        *slot = lane.get(i);
-                    }
-                }
-            }
-            for (j, noise) in (start..end).zip(group.drain(..)) {
-                cache.keep(scenarios, j, noise);
-                after_scenario();
-            }
-            start = end;
+        let mut lanes = Rollouts::<L>::new(sim, task.policy(), blocks, candidates);
+        let mut feed = match candidates {
+            1 => Feed::Refill(Waiting::new(request.range.start)),
+            _ => Feed::Groups {
+                next: request.range.start,
+                group: Vec::with_capacity(blocks * L::WIDTH),
+            },
+        };
+        let mut steps = 0;
+        while feed.start_round(sim, &mut request, &mut lanes) {
+            steps += run_ticks(sim, &mut request, &mut feed, &mut lanes);
+            steps += feed.end_round(sim, &mut request, &mut lanes);
         }
         steps
     }
@@ -131,11 +121,19 @@ impl<S: LaneSimulator> LaneKernel for LanePayoffs<'_, '_, S> {
 /// Independent rollouts stepped together, so that the core overlaps their latency
 /// chains: a step of one rollout is a long chain of dependent operations (a sine, two
 /// divisions), and one chain leaves most of the core idle.
-const CHAINS: usize = 4;
+pub(crate) const CHAINS: usize = 4;
 
 /// Steps whose noise is moved from the scenarios' tapes into lanes at a time: one
 /// pass over the tapes, then each step of every candidate loads its noise whole.
-const NOISE_CHUNK: usize = 16;
+pub(crate) const NOISE_CHUNK: usize = 16;
+
+/// The last step to draw when a chunk needs `steps` and its tapes lack them: a
+/// quarter of the steps already taken ahead, in whole chunks, so that a long episode
+/// draws its tapes in few passes while one that ends early wastes little.
+pub(crate) fn draw_through(steps: &Range<usize>, horizon: usize) -> usize {
+    let ahead = steps.start / 4 / NOISE_CHUNK * NOISE_CHUNK;
+    (steps.end + ahead).min(horizon) - 1
+}
 
 /// Blocks of `L` scenarios run together with `candidates` candidates: enough that
 /// there are at least [`CHAINS`] rollouts at every step.
@@ -143,25 +141,108 @@ fn blocks_per_group(candidates: usize) -> usize {
     CHAINS.div_ceil(candidates.max(1))
 }
 
-/// Buffers for a group of rollouts, structure of arrays: one rollout (a *slot*) per
-/// block × candidate, and each block's noise of the step, shared by its candidates.
-struct LaneWorkspace<L: Lane> {
-    candidates: usize,
-    state: Vec<L>,
-    running: Vec<<L as Lane>::Mask>,
-    total: Vec<L>,
-    taken: Vec<L>,
+/// Where the rollouts' scenarios come from.
+enum Feed {
+    /// Several candidates: groups of consecutive scenarios, blocks of `L`, each block
+    /// run by every candidate (slot `b · K + c`) from the same step, its noise shared.
+    Groups {
+        /// The range's first scenario not yet run.
+        next: usize,
+        /// The current group's noise.
+        group: Vec<ScenarioNoise>,
+    },
+    /// One candidate: every lane refilled from the range as its episode ends.
+    Refill(Waiting),
+}
+
+impl Feed {
+    /// Sets the lanes up for a round of [`run_ticks`]; `false` when the range is done.
+    #[inline(always)]
+    fn start_round<S: LaneSimulator, L: Lane>(
+        &mut self,
+        sim: &S,
+        request: &mut BatchRange<'_>,
+        lanes: &mut Rollouts<L>,
+    ) -> bool {
+        match self {
+            Feed::Groups { next, group } => {
+                if *next >= request.range.end {
+                    return false;
+                }
+                let end = (*next + lanes.blocks() * L::WIDTH).min(request.range.end);
+                group.clear();
+                (request.task).noises(request.scenarios, request.cache, *next..end, group);
+                reset_group(sim, (group, request.task.horizon().steps), lanes);
+                true
+            }
+            // One round takes the whole range.
+            Feed::Refill(waiting) => waiting.any(request),
+        }
+    }
+
+    /// Writes the round's payoffs that are still to write, gives their noise back to
+    /// the cache, and returns their steps.
+    #[inline(always)]
+    fn end_round<S: LaneSimulator, L: Lane>(
+        &mut self,
+        sim: &S,
+        request: &mut BatchRange<'_>,
+        lanes: &mut Rollouts<L>,
+    ) -> u64 {
+        match self {
+            Feed::Groups { next, group } => {
+                let start = *next;
+                let steps = finish_group(sim, start, group.len(), request, lanes);
+                for (j, noise) in (start..).zip(group.drain(..)) {
+                    request.cache.keep(request.scenarios, j, noise);
+                    (request.after_scenario)();
+                }
+                *next += steps.1;
+                steps.0
+            }
+            // Scenarios that ended without a step (a horizon of zero).
+            Feed::Refill(_) => {
+                let mut steps = 0;
+                for slot in 0..lanes.running.len() {
+                    for i in 0..L::WIDTH {
+                        steps += finish_lane(sim, lanes, slot, i, request);
+                    }
+                }
+                steps
+            }
+        }
+    }
+}
+
+/// Buffers for the rollouts stepped together, structure of arrays: one rollout (a
+/// *slot*) per block × candidate, and each block's noise of the current chunk.
+pub(crate) struct Rollouts<L: Lane> {
+    pub candidates: usize,
+    pub state: Vec<L>,
+    /// Lanes whose episode goes on.
+    pub running: Vec<<L as Lane>::Mask>,
+    /// Lanes that hold a scenario whose payoff is still to be written (refill).
+    pub occupied: Vec<<L as Lane>::Mask>,
+    pub total: Vec<L>,
+    /// Steps taken, which is also each lane's next step.
+    pub taken: Vec<L>,
+    /// The discount weight of each lane's next step.
+    pub weight: Vec<L>,
+    /// Lane `slot · L + i`'s scenario and its noise (refill).
+    pub scenario: Vec<Option<(usize, ScenarioNoise)>>,
     observation: Vec<L>,
     outputs: Vec<L>,
     action: Vec<L>,
     /// Each block's noise for the steps of the current chunk, lane-major: step `s`
     /// of the chunk, draw `d` of block `b` at `(b · NOISE_CHUNK + s) · draws + d`.
-    env_noise: Vec<L>,
-    policy_noise: Vec<L>,
-    reset_state: Vec<f64>,
+    pub env_noise: Vec<L>,
+    pub policy_noise: Vec<L>,
+    pub env_draws: usize,
+    pub policy_draws: usize,
+    pub reset_state: Vec<f64>,
 }
 
-impl<L: Lane> LaneWorkspace<L> {
+impl<L: Lane> Rollouts<L> {
     /// Inlined into the kernel, so its one lane operation is compiled for the kernel's
     /// instruction set (an out-of-line intrinsic is a call per operation).
     #[inline(always)]
@@ -170,37 +251,112 @@ impl<L: Lane> LaneWorkspace<L> {
         policy: &PolicyClass,
         blocks: usize,
         candidates: usize,
-    ) -> LaneWorkspace<L> {
+    ) -> Rollouts<L> {
         let zero = L::splat(0.0);
         let zeros = |n: usize| vec![zero; n];
         let slots = blocks * candidates;
-        LaneWorkspace {
+        let (env_draws, policy_draws) = (sim.step_draws().total(), policy.step_draws().total());
+        Rollouts {
             candidates,
             state: zeros(slots * sim.state_dim()),
             running: vec![L::Mask::splat(false); slots],
+            occupied: vec![L::Mask::splat(false); slots],
             total: zeros(slots),
             taken: zeros(slots),
+            weight: zeros(slots),
+            scenario: (0..slots * L::WIDTH).map(|_| None).collect(),
             observation: zeros(sim.observation_dim()),
             outputs: zeros(policy.scratch_len()),
             action: zeros(sim.action_space().dim()),
-            env_noise: zeros(blocks * NOISE_CHUNK * sim.step_draws().total()),
-            policy_noise: zeros(blocks * NOISE_CHUNK * policy.step_draws().total()),
+            env_noise: zeros(blocks * NOISE_CHUNK * env_draws),
+            policy_noise: zeros(blocks * NOISE_CHUNK * policy_draws),
+            env_draws,
+            policy_draws,
             reset_state: vec![0.0; sim.state_dim()],
         }
     }
+
+    /// Blocks of `L` lanes.
+    fn blocks(&self) -> usize {
+        self.running.len() / self.candidates
+    }
 }
 
-/// The noise of `steps` (one chunk) of the block's scenarios that are `running`, from
-/// their tapes into lanes: step `s` of the chunk at `s · draws` of each output. The
-/// tapes generate what they lack first, the blocks of all the lanes together.
+/// Every slot stepped, tick after tick, until no episode goes on and the feed has no
+/// scenario left: before each slot's step, the feed refills its ended lanes and, at a
+/// chunk's first step, moves the next chunk of its block's noise into lanes. Returns
+/// the steps of the scenarios whose payoffs it wrote.
 #[inline(always)]
-fn transpose_noise<L: Lane>(
-    block: &mut [ScenarioNoise],
-    running: L::Mask,
-    steps: Range<usize>,
-    env_chunk: &mut [L],
-    policy_chunk: &mut [L],
+fn run_ticks<S: LaneSimulator, L: Lane>(
+    sim: &S,
+    request: &mut BatchRange<'_>,
+    feed: &mut Feed,
+    lanes: &mut Rollouts<L>,
+) -> u64 {
+    let (task, thetas) = (request.task, request.thetas);
+    let horizon = task.horizon();
+    let candidates = lanes.candidates;
+    let mut steps = 0;
+    let mut tick = 0;
+    loop {
+        let phase = tick % NOISE_CHUNK;
+        let mut stepped = false;
+        for block in 0..lanes.blocks() {
+            match feed {
+                Feed::Groups { group, .. } => {
+                    if phase == 0 {
+                        let steps = tick..(tick + NOISE_CHUNK).min(horizon.steps);
+                        transpose_block(group, block, (steps, horizon.steps), lanes);
+                    }
+                }
+                // One candidate: the block's one slot.
+                Feed::Refill(waiting) => {
+                    steps += refill_slot(sim, lanes, (block, phase), waiting, request);
+                    if phase == 0 && lanes.running[block].any() {
+                        load_chunk(lanes, block, horizon.steps);
+                    }
+                }
+            }
+            let at = block * NOISE_CHUNK + phase;
+            for (c, theta) in thetas.chunks_exact(task.dim()).enumerate() {
+                let slot = block * candidates + c;
+                if lanes.running[slot].any() {
+                    stepped = true;
+                    step_slot(sim, task, theta, (slot, at), lanes);
+                }
+            }
+        }
+        let more = match feed {
+            Feed::Groups { .. } => false,
+            Feed::Refill(waiting) => waiting.any(request),
+        };
+        if !stepped && !more {
+            return steps;
+        }
+        tick += 1;
+    }
+}
+
+/// The noise of `steps` (one chunk) of block `b`'s scenarios, those that some
+/// candidate still runs, from their tapes into lanes: step `s` of the chunk at
+/// `s · draws` of each output. The tapes generate what they lack first, the blocks of
+/// all the lanes together.
+#[inline(always)]
+fn transpose_block<L: Lane>(
+    group: &mut [ScenarioNoise],
+    b: usize,
+    (steps, horizon): (Range<usize>, usize),
+    lanes: &mut Rollouts<L>,
 ) {
+    let candidates = lanes.candidates;
+    let running = lanes.running[b * candidates..(b + 1) * candidates]
+        .iter()
+        .fold(L::Mask::splat(false), |any, &m| any | m);
+    if !running.any() {
+        return;
+    }
+    let end = ((b + 1) * L::WIDTH).min(group.len());
+    let block = &mut group[b * L::WIDTH..end];
     let last = steps.end - 1;
     let mut stale = 0;
     for (i, noise) in block.iter().enumerate() {
@@ -209,8 +365,11 @@ fn transpose_noise<L: Lane>(
         }
     }
     if stale != 0 {
-        ScenarioNoise::fill_together(block, stale, last);
+        ScenarioNoise::fill_together(block, stale, draw_through(&steps, horizon));
     }
+    let (env_draws, policy_draws) = (lanes.env_draws, lanes.policy_draws);
+    let env_chunk = &mut lanes.env_noise[b * NOISE_CHUNK * env_draws..];
+    let policy_chunk = &mut lanes.policy_noise[b * NOISE_CHUNK * policy_draws..];
     for (i, noise) in block.iter_mut().enumerate() {
         if running.get(i) {
             let (env, policy) = noise.tapes();
@@ -222,79 +381,23 @@ fn transpose_noise<L: Lane>(
 
 /// Lane `i` of each of `into`'s components set to the matching number of `values`.
 #[inline(always)]
-fn gather<L: Lane>(into: &mut [L], i: usize, draws: &[f64]) {
+pub(crate) fn gather<L: Lane>(into: &mut [L], i: usize, draws: &[f64]) {
     for (lane, &x) in into.iter_mut().zip(draws) {
         lane.set(i, x);
     }
 }
 
-/// The episodes of every candidate of `thetas` on the scenarios of `group` (blocks of
-/// `L`, the last one possibly short), each as [`rollout`] runs it: the payoffs into
-/// `payoffs` (block `b`, candidate `c` at `b · K + c`; lane `i` for the block's
-/// scenario `i`), and the steps simulated.
-///
-/// [`rollout`]: crate::rollout
-#[inline(always)]
-fn run_group<S: LaneSimulator, L: Lane>(
-    sim: &S,
-    task: &Task,
-    thetas: &[f64],
-    group: &mut [ScenarioNoise],
-    lanes: &mut LaneWorkspace<L>,
-    payoffs: &mut [L],
-) -> u64 {
-    let Horizon {
-        steps: horizon,
-        discount,
-    } = task.horizon();
-    let candidates = lanes.candidates;
-    let env_draws = sim.step_draws().total();
-    let policy_draws = task.policy().step_draws().total();
-    reset_group(sim, group, lanes);
-    let mut weight = 1.0;
-    for t in 0..horizon {
-        let mut any_running = false;
-        let chunk_step = t % NOISE_CHUNK;
-        for (b, block) in group.chunks_mut(L::WIDTH).enumerate() {
-            let running = lanes.running[b * candidates..(b + 1) * candidates]
-                .iter()
-                .fold(L::Mask::splat(false), |any, &m| any | m);
-            if !running.any() {
-                continue;
-            }
-            any_running = true;
-            if chunk_step == 0 {
-                let steps = t..(t + NOISE_CHUNK).min(horizon);
-                let env_chunk = &mut lanes.env_noise[b * NOISE_CHUNK * env_draws..];
-                let policy_chunk = &mut lanes.policy_noise[b * NOISE_CHUNK * policy_draws..];
-                transpose_noise(block, running, steps, env_chunk, policy_chunk);
-            }
-            let step = b * NOISE_CHUNK + chunk_step;
-            let noise = NoiseAt {
-                env: step * env_draws..(step + 1) * env_draws,
-                policy: step * policy_draws..(step + 1) * policy_draws,
-            };
-            for (c, theta) in thetas.chunks_exact(task.dim()).enumerate() {
-                step_slot(sim, task, theta, b * candidates + c, weight, &noise, lanes);
-            }
-        }
-        weight *= discount;
-        if !any_running {
-            break;
-        }
-    }
-    finish_group(sim, group.len(), lanes, payoffs)
-}
-
-/// Every candidate's lanes of each block of `group` set to the block's reset states;
-/// a last, short block's spare lanes to its first scenario's, masked from the start.
+/// Every candidate's lanes of each block of `group` set to the block's reset states,
+/// from step 0 with weight 1; a last, short block's spare lanes to its first
+/// scenario's, masked from the start, and the slots of blocks past the group idle.
 #[inline(always)]
 fn reset_group<S: LaneSimulator, L: Lane>(
     sim: &S,
-    group: &[ScenarioNoise],
-    lanes: &mut LaneWorkspace<L>,
+    (group, horizon): (&[ScenarioNoise], usize),
+    lanes: &mut Rollouts<L>,
 ) {
     let (candidates, state_dim) = (lanes.candidates, sim.state_dim());
+    lanes.running.fill(L::Mask::splat(false));
     for (b, block) in group.chunks(L::WIDTH).enumerate() {
         for i in 0..L::WIDTH {
             let source = if i < block.len() { i } else { 0 };
@@ -304,43 +407,37 @@ fn reset_group<S: LaneSimulator, L: Lane>(
                 gather(state, i, &lanes.reset_state);
             }
         }
+        // At a horizon of zero no lane takes a step.
+        let starts = L::Mask::from_fn(|i| i < block.len() && horizon > 0);
         for slot in b * candidates..(b + 1) * candidates {
-            lanes.running[slot] = L::Mask::from_fn(|i| i < block.len());
+            lanes.running[slot] = starts;
             lanes.total[slot] = L::splat(0.0);
             lanes.taken[slot] = L::splat(0.0);
+            lanes.weight[slot] = L::splat(1.0);
         }
     }
 }
 
-/// Where a block's noise of the current step lies in the workspace's chunks.
-struct NoiseAt {
-    env: Range<usize>,
-    policy: Range<usize>,
-}
-
-/// One step of rollout `slot` (candidate `theta`), its reward weighted by `weight`;
-/// nothing if all its lanes have ended.
+/// One step of rollout `slot` (its candidate `theta`), its noise at chunk position
+/// `at` of the workspace; each lane's reward weighted by its own discount weight. A
+/// lane ends with its episode or at the horizon.
 #[inline(always)]
 fn step_slot<S: LaneSimulator, L: Lane>(
     sim: &S,
     task: &Task,
     theta: &[f64],
-    slot: usize,
-    weight: f64,
-    noise: &NoiseAt,
-    lanes: &mut LaneWorkspace<L>,
+    (slot, at): (usize, usize),
+    lanes: &mut Rollouts<L>,
 ) {
     let running = lanes.running[slot];
-    if !running.any() {
-        return;
-    }
     let state_dim = sim.state_dim();
     let state = &mut lanes.state[slot * state_dim..(slot + 1) * state_dim];
     sim.observe_lanes(state, &mut lanes.observation);
+    let (env_draws, policy_draws) = (lanes.env_draws, lanes.policy_draws);
     task.policy().act(
         theta,
         &lanes.observation,
-        &lanes.policy_noise[noise.policy.clone()],
+        &lanes.policy_noise[at * policy_draws..(at + 1) * policy_draws],
         &mut lanes.outputs,
         &mut lanes.action,
     );
@@ -348,39 +445,52 @@ fn step_slot<S: LaneSimulator, L: Lane>(
         state,
         &lanes.observation,
         &lanes.action,
-        &lanes.env_noise[noise.env.clone()],
+        &lanes.env_noise[at * env_draws..(at + 1) * env_draws],
     );
     // Adding zero leaves a total as it is (a sum from +0 is never −0), so an ended
     // lane keeps its total without a masked store.
     let zero = L::splat(0.0);
-    let reward = L::select(running, L::splat(weight) * transition.reward, zero);
-    lanes.total[slot] = lanes.total[slot] + reward;
-    lanes.taken[slot] = lanes.taken[slot] + L::select(running, L::splat(1.0), zero);
-    lanes.running[slot] = running & !transition.terminated;
+    let Horizon { steps, discount } = task.horizon();
+    let weight = lanes.weight[slot];
+    lanes.total[slot] = lanes.total[slot] + L::select(running, weight * transition.reward, zero);
+    lanes.weight[slot] = weight * L::splat(discount);
+    let taken = lanes.taken[slot] + L::select(running, L::splat(1.0), zero);
+    lanes.taken[slot] = taken;
+    let within = taken.lt(L::splat(steps as f64));
+    lanes.running[slot] = running & !transition.terminated & within;
 }
 
-/// The payoffs of a group of `scenarios` into `payoffs`, and the steps its rollouts
-/// took (the spare lanes of a short block not counted).
+/// The payoffs of a group of `n` scenarios from `start` into the request's output;
+/// returns the steps its rollouts took (the spare lanes of a short block not counted)
+/// and `n`.
 #[inline(always)]
 fn finish_group<S: LaneSimulator, L: Lane>(
     sim: &S,
-    scenarios: usize,
-    lanes: &LaneWorkspace<L>,
-    payoffs: &mut [L],
-) -> u64 {
+    start: usize,
+    n: usize,
+    request: &mut BatchRange<'_>,
+    lanes: &Rollouts<L>,
+) -> (u64, usize) {
     let candidates = lanes.candidates;
-    let slots = scenarios.div_ceil(L::WIDTH) * candidates;
+    let len = request.range.len();
     let mut steps = 0;
-    for (slot, payoff) in payoffs[..slots].iter_mut().enumerate() {
+    for slot in 0..n.div_ceil(L::WIDTH) * candidates {
+        let (block, candidate) = (slot / candidates, slot % candidates);
         let (total, taken) = (lanes.total[slot], lanes.taken[slot]);
-        *payoff = match sim.payoff() {
+        let payoff = match sim.payoff() {
             Payoff::Total => total,
             Payoff::Average => total / taken,
         };
-        let n = scenarios - (slot / candidates) * L::WIDTH;
-        steps += (0..n.min(L::WIDTH))
-            .map(|i| taken.get(i) as u64)
-            .sum::<u64>();
+        let block_start = start + block * L::WIDTH;
+        let lanes_used = (start + n - block_start).min(L::WIDTH);
+        let first = candidate * len + (block_start - request.range.start);
+        for (i, out) in request.out[first..first + lanes_used]
+            .iter_mut()
+            .enumerate()
+        {
+            *out = payoff.get(i);
+            steps += taken.get(i) as u64;
+        }
     }
-    steps
+    (steps, n)
 }

@@ -59,6 +59,7 @@
 mod chacha;
 mod evaluation;
 mod foreign;
+mod lane_refill;
 mod lane_rollout;
 mod noise_cache;
 mod normal;

@@ -18,7 +18,9 @@ pub fn standard_normal_quantile(p: f64) -> f64 {
 }
 
 /// [`standard_normal_quantile`] lane by lane: the same bits in every lane as the scalar
-/// function. The tail (15% of draws) is computed only when some lane needs it.
+/// function. The tail (15% of draws) is computed only when some lane needs it, its far
+/// part (`p` below about 10⁻¹¹) only when some lane reaches it, and every lane's ratio
+/// of polynomials is one division: the numerators and denominators are selected first.
 #[inline(always)]
 pub fn quantile<L: Lane>(p: L) -> L {
     const SPLIT_CENTRAL: f64 = 0.425;
@@ -26,24 +28,26 @@ pub fn quantile<L: Lane>(p: L) -> L {
     let q = p - L::splat(0.5);
     let central = q.abs().le(L::splat(SPLIT_CENTRAL));
     let r = L::splat(0.180625) - q * q;
-    let value = q * horner(&A, r) / horner(&B, r);
+    let (central_numerator, central_denominator) = (q * horner(&A, r), horner(&B, r));
     if central.all() {
-        return value;
+        return central_numerator / central_denominator;
     }
     let negative = q.lt(L::splat(0.0));
     let tail = L::select(negative, p, L::splat(1.0) - p);
     let r = (-math::ln(tail)).sqrt();
     let near = r.le(L::splat(SPLIT_TAIL));
     let r_near = r - L::splat(1.6);
-    let r_far = r - L::splat(SPLIT_TAIL);
-    let magnitude = L::select(
-        near,
-        horner(&C, r_near) / horner(&D, r_near),
-        horner(&E, r_far) / horner(&F, r_far),
-    );
-    let magnitude = L::select(tail.le(L::splat(0.0)), L::splat(f64::INFINITY), magnitude);
+    let (mut numerator, mut denominator) = (horner(&C, r_near), horner(&D, r_near));
+    if !(near | central).all() {
+        let r_far = r - L::splat(SPLIT_TAIL);
+        numerator = L::select(near, numerator, horner(&E, r_far));
+        denominator = L::select(near, denominator, horner(&F, r_far));
+    }
+    let ratio = L::select(central, central_numerator, numerator)
+        / L::select(central, central_denominator, denominator);
+    let magnitude = L::select(tail.le(L::splat(0.0)), L::splat(f64::INFINITY), ratio);
     let tail_value = L::select(negative, -magnitude, magnitude);
-    L::select(central, value, tail_value)
+    L::select(central, ratio, tail_value)
 }
 
 /// Evaluates `c[0] + c[1] x + … + c[7] x⁷` by Horner's rule, highest power first.

@@ -159,6 +159,9 @@ impl fmt::Display for ScenarioSet {
 /// still in L1 when they become `f64`s.
 const CHUNK_NUMBERS: usize = 1024;
 
+/// Steps a tape's first buffer holds (fewer at a shorter horizon).
+const FIRST_STEPS: usize = 128;
+
 const TWO_POW_MINUS_53: f64 = 1.0 / (1u64 << 53) as f64;
 
 /// A uniform on `[0, 1)` from one stream number.
@@ -261,17 +264,50 @@ impl ScenarioSet {
         policy_step: Draws,
         horizon: usize,
     ) -> ScenarioNoise {
-        let mut env_stream = self.stream(index, Channel::Environment);
-        let mut numbers = vec![0; reset.total()];
-        Blocks::new(Isa::preferred()).draw(&mut [(&mut env_stream, &mut numbers)]);
-        let mut reset_values = Vec::with_capacity(reset.total());
-        reset_values.extend(numbers[..reset.uniforms].iter().map(|&x| uniform(x)));
-        reset_values.extend(numbers[reset.uniforms..].iter().map(|&x| normal(x)));
-        ScenarioNoise {
-            reset_draws: reset,
-            reset: reset_values,
-            env: NoiseTape::new(env_stream, env_step, horizon),
-            policy: NoiseTape::new(self.stream(index, Channel::Policy), policy_step, horizon),
+        let shape = NoiseShape {
+            reset,
+            env_step,
+            policy_step,
+            horizon,
+        };
+        let mut noises = Vec::with_capacity(1);
+        self.noises(&[index], shape, &mut noises);
+        noises.remove(0)
+    }
+
+    /// [`ScenarioSet::noise`] of each of `indices`, in order, onto `into`: their reset
+    /// draws' blocks computed together, [`LANES`](crate::chacha::LANES) streams a pass.
+    pub fn noises(&self, indices: &[usize], shape: NoiseShape, into: &mut Vec<ScenarioNoise>) {
+        let NoiseShape {
+            reset,
+            env_step,
+            policy_step,
+            horizon,
+        } = shape;
+        let mut streams: Vec<Stream> = (indices.iter())
+            .map(|&index| self.stream(index, Channel::Environment))
+            .collect();
+        let width = reset.total();
+        let mut numbers = vec![0; indices.len() * width];
+        let mut requests: Vec<(&mut Stream, &mut [u64])> = Vec::with_capacity(indices.len());
+        let mut rest = numbers.as_mut_slice();
+        for stream in streams.iter_mut() {
+            let (out, after) = rest.split_at_mut(width);
+            requests.push((stream, out));
+            rest = after;
+        }
+        Blocks::new(Isa::preferred()).draw(&mut requests);
+        for (k, (&index, env_stream)) in indices.iter().zip(streams).enumerate() {
+            let numbers = &numbers[k * width..(k + 1) * width];
+            let mut reset_values = Vec::with_capacity(reset.total());
+            reset_values.extend(numbers[..reset.uniforms].iter().map(|&x| uniform(x)));
+            reset_values.extend(numbers[reset.uniforms..].iter().map(|&x| normal(x)));
+            into.push(ScenarioNoise {
+                reset_draws: reset,
+                reset: reset_values,
+                env: NoiseTape::new(env_stream, env_step, horizon),
+                policy: NoiseTape::new(self.stream(index, Channel::Policy), policy_step, horizon),
+            });
         }
     }
 }
@@ -317,7 +353,9 @@ impl NoiseTape {
     #[inline(always)]
     pub fn step(&mut self, t: usize) -> &[f64] {
         if self.lacks(t) {
-            NoiseTape::fill_together(&mut [self], t);
+            // Ahead, geometrically: one rollout alone draws its tape in few passes.
+            let through = (t + 1).max(2 * self.steps_filled).max(16).min(self.horizon) - 1;
+            NoiseTape::fill_together(&mut [(self, through)]);
         }
         let width = self.per_step.total();
         &self.values[t * width..(t + 1) * width]
@@ -336,94 +374,95 @@ impl NoiseTape {
         t >= self.steps_filled
     }
 
-    /// Generates, for each tape that lacks it, steps up to and including `t`, growing
-    /// geometrically so a long rollout costs few reallocations, but never past the
+    /// Generates, for each tape `(tape, t)` that lacks it, its steps up to and
+    /// including `t`, and no more: a lane kernel asks for a chunk of steps at a time,
+    /// so an episode that ends early leaves at most a chunk undrawn. The buffer grows
+    /// geometrically, so a long rollout costs few reallocations, but never past the
     /// horizon. The ChaCha blocks of all the tapes are drawn together.
     #[cold]
-    fn fill_together(tapes: &mut [&mut NoiseTape], t: usize) {
-        // Steps still to generate per tape, drawn a cache-sized chunk at a time.
-        let mut remaining: Vec<usize> = Vec::with_capacity(tapes.len());
-        for tape in tapes.iter_mut() {
-            let mut steps = 0;
-            if tape.lacks(t) {
+    fn fill_together(tapes: &mut [(&mut NoiseTape, usize)]) {
+        let blocks = Blocks::new(Isa::preferred());
+        // Rounds of a cache-sized piece per tape, its numbers drawn straight into the
+        // tape's buffer as raw bits, then turned into draws where they lie.
+        let mut drawn: Vec<(usize, usize)> = Vec::with_capacity(tapes.len());
+        loop {
+            drawn.clear();
+            let mut requests: Vec<(&mut Stream, &mut [f64])> = Vec::with_capacity(tapes.len());
+            for (k, (tape, t)) in tapes.iter_mut().enumerate() {
+                let t = *t;
+                if !tape.lacks(t) {
+                    continue;
+                }
                 assert!(
                     t < tape.horizon,
                     "step {t} is past the horizon {}",
                     tape.horizon
                 );
-                steps = tape.target(t) - tape.steps_filled;
-                // Exact: the tape's capacity never exceeds the horizon's numbers,
-                // which is what the noise budget counts.
-                tape.values.reserve_exact(steps * tape.per_step.total());
-            }
-            remaining.push(steps);
-        }
-        let blocks = Blocks::new(Isa::preferred());
-        let mut numbers: Vec<Vec<u64>> = vec![Vec::new(); tapes.len()];
-        while remaining.iter().any(|&steps| steps > 0) {
-            for ((tape, left), out) in tapes.iter().zip(&mut remaining).zip(&mut numbers) {
                 let width = tape.per_step.total();
-                let steps = (*left).min(CHUNK_NUMBERS.div_ceil(width.max(1)));
-                *left -= steps;
-                out.resize(steps * width, 0);
+                let steps = (t + 1 - tape.steps_filled).min(CHUNK_NUMBERS.div_ceil(width));
+                let most = tape.horizon * width;
+                let NoiseTape { stream, values, .. } = &mut **tape;
+                let start = values.len();
+                let needed = start + steps * width;
+                if needed > values.capacity() {
+                    // Exact: the tape's capacity never exceeds the horizon's numbers,
+                    // which is what the noise budget counts. A first buffer of a few
+                    // chunks spares an early-ending episode any reallocation.
+                    let grown = (needed.max(2 * values.capacity())).max(FIRST_STEPS * width);
+                    values.reserve_exact(grown.min(most) - start);
+                }
+                values.resize(needed, 0.0);
+                drawn.push((k, start));
+                requests.push((stream, &mut values[start..]));
             }
-            let mut requests: Vec<(&mut Stream, &mut [u64])> = tapes
-                .iter_mut()
-                .zip(numbers.iter_mut())
-                .map(|(tape, out)| (&mut tape.stream, out.as_mut_slice()))
-                .collect();
-            blocks.draw(&mut requests);
-            for (tape, numbers) in tapes.iter_mut().zip(&numbers) {
-                tape.append(numbers);
+            if requests.is_empty() {
+                return;
             }
-        }
-        for tape in tapes.iter_mut() {
-            if tape.lacks(t) {
-                tape.steps_filled = tape.target(t);
+            blocks.draw_as(&mut requests, f64::from_bits);
+            drop(requests);
+            for &(k, start) in &drawn {
+                let tape = &mut tapes[k].0;
+                tape.make_draws(start);
+                tape.steps_filled = tape.values.len() / tape.per_step.total();
             }
         }
     }
 
-    /// The steps filled after filling through step `t`.
-    fn target(&self, t: usize) -> usize {
-        (t + 1).max(2 * self.steps_filled).max(16).min(self.horizon)
-    }
-
-    /// Appends the draws of `numbers` (whole steps, in draw order).
-    fn append(&mut self, numbers: &[u64]) {
-        let start = self.values.len();
+    /// The raw numbers from `start` on (whole steps, as bits) made into their draws:
+    /// uniforms, and normals by inversion.
+    fn make_draws(&mut self, start: usize) {
         let Draws { uniforms, normals } = self.per_step;
-        if normals == 0 {
-            self.values.extend(numbers.iter().map(|&x| uniform(x)));
-        } else if uniforms == 0 {
-            self.values
-                .extend(numbers.iter().map(|&x| normal_argument(x)));
-        } else {
-            for step in numbers.chunks_exact(uniforms + normals) {
-                self.values
-                    .extend(step[..uniforms].iter().map(|&x| uniform(x)));
-                self.values
-                    .extend(step[uniforms..].iter().map(|&x| normal_argument(x)));
-            }
-        }
-        // The normals' quantiles, in lanes: all of the new numbers, or those at the
-        // normals' positions of each step.
         let fresh = &mut self.values[start..];
+        if normals == 0 {
+            fresh.iter_mut().for_each(|v| *v = uniform(v.to_bits()));
+            return;
+        }
         if uniforms == 0 {
+            fresh
+                .iter_mut()
+                .for_each(|v| *v = normal_argument(v.to_bits()));
             pegasus_lanes::dispatch(Isa::preferred(), QuantilesInPlace(fresh));
-        } else if normals > 0 {
-            let width = uniforms + normals;
-            let mut arguments: Vec<f64> = fresh
-                .chunks_exact(width)
-                .flat_map(|step| step[uniforms..].iter().copied())
-                .collect();
-            pegasus_lanes::dispatch(Isa::preferred(), QuantilesInPlace(&mut arguments));
-            for (step, z) in fresh
-                .chunks_exact_mut(width)
-                .zip(arguments.chunks_exact(normals))
-            {
-                step[uniforms..].copy_from_slice(z);
-            }
+            return;
+        }
+        // Mixed steps: the normals' quantiles in lanes, from their positions of each step.
+        let width = uniforms + normals;
+        let mut arguments: Vec<f64> = Vec::with_capacity(fresh.len() / width * normals);
+        for step in fresh.chunks_exact_mut(width) {
+            step[..uniforms]
+                .iter_mut()
+                .for_each(|v| *v = uniform(v.to_bits()));
+            arguments.extend(
+                step[uniforms..]
+                    .iter()
+                    .map(|v| normal_argument(v.to_bits())),
+            );
+        }
+        pegasus_lanes::dispatch(Isa::preferred(), QuantilesInPlace(&mut arguments));
+        for (step, z) in fresh
+            .chunks_exact_mut(width)
+            .zip(arguments.chunks_exact(normals))
+        {
+            step[uniforms..].copy_from_slice(z);
         }
     }
 
@@ -474,14 +513,22 @@ impl ScenarioNoise {
     /// in `which` (bit `i` for `noises[i]`), drawing all their blocks together: the
     /// streams of a lane of scenarios at once.
     pub fn fill_together(noises: &mut [ScenarioNoise], which: u64, t: usize) {
-        let mut tapes: Vec<&mut NoiseTape> = Vec::with_capacity(2 * noises.len());
-        for (i, noise) in noises.iter_mut().enumerate() {
-            if which & (1 << i) != 0 {
-                tapes.push(&mut noise.env);
-                tapes.push(&mut noise.policy);
-            }
+        let mut through: Vec<(&mut ScenarioNoise, usize)> = (noises.iter_mut().enumerate())
+            .filter(|&(i, _)| which & (1 << i) != 0)
+            .map(|(_, noise)| (noise, t))
+            .collect();
+        ScenarioNoise::fill_each(&mut through);
+    }
+
+    /// Generates, for each `(noise, t)`, step `t` of both tapes, drawing all their
+    /// blocks together: scenarios whose rollouts have reached different steps.
+    pub fn fill_each(through: &mut [(&mut ScenarioNoise, usize)]) {
+        let mut tapes: Vec<(&mut NoiseTape, usize)> = Vec::with_capacity(2 * through.len());
+        for (noise, t) in through.iter_mut() {
+            tapes.push((&mut noise.env, *t));
+            tapes.push((&mut noise.policy, *t));
         }
-        NoiseTape::fill_together(&mut tapes, t);
+        NoiseTape::fill_together(&mut tapes);
     }
 
     /// Bytes held by this scenario's numbers.

@@ -294,6 +294,32 @@ impl Task {
         )
     }
 
+    /// The noise of the scenarios of `range` onto `into`, in order: what `cache` kept
+    /// of them, the rest drawn together.
+    pub(crate) fn noises(
+        &self,
+        scenarios: &ScenarioSet,
+        cache: &mut NoiseCache,
+        range: Range<usize>,
+        into: &mut Vec<ScenarioNoise>,
+    ) {
+        let shape = self.noise_shape();
+        let kept: Vec<Option<ScenarioNoise>> = range
+            .clone()
+            .map(|j| cache.take(scenarios, j, shape))
+            .collect();
+        let missing: Vec<usize> = (range.zip(&kept))
+            .filter(|(_, kept)| kept.is_none())
+            .map(|(j, _)| j)
+            .collect();
+        let mut drawn = Vec::with_capacity(missing.len());
+        scenarios.noises(&missing, shape, &mut drawn);
+        let mut drawn = drawn.into_iter();
+        for kept in kept {
+            into.extend(kept.or_else(|| drawn.next()));
+        }
+    }
+
     /// The environment, whose payoff kernel computes a batch.
     pub(crate) fn environment(&self) -> &dyn Environment {
         self.env.as_ref()
