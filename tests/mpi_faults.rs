@@ -7,7 +7,8 @@ use std::path::Path;
 
 use crate::common::{Scratch, eventually, finish, is_running, mpirun};
 
-const TRAIN: [&str; 10] = [
+/// A short training run, shared with the cluster's tests.
+pub(crate) const TRAIN: [&str; 10] = [
     "train",
     "--env",
     "pendulum",
@@ -41,7 +42,7 @@ fn history_lines(out: &Path) -> usize {
 
 /// Names in /dev/shm that the farms of these ranks made (OpenMPI's own segments are
 /// OpenMPI's to remove).
-fn shared_memory_of(pids: &[u32]) -> Vec<String> {
+pub(crate) fn shared_memory_of(pids: &[u32]) -> Vec<String> {
     std::fs::read_dir("/dev/shm")
         .into_iter()
         .flatten()
@@ -131,11 +132,12 @@ fn a_killed_rank_ends_the_job_and_resume_gives_the_same_policy() {
 
 #[test]
 fn a_hung_rank_is_found_within_the_stall_timeout() {
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").expect("hostname");
     lose_rank_one(
         "hung-rank",
         2,
         &["--stall-timeout", "1"],
         libc::SIGSTOP,
-        "rank 1 was silent for 1s",
+        &format!("rank 1 on {} was silent for 1s", host.trim()),
     );
 }

@@ -5,6 +5,8 @@ mod common;
 mod artifacts;
 mod checkpoints;
 mod cli_errors;
+#[cfg(feature = "mpi")]
+mod cluster;
 mod config_files;
 mod conformance;
 mod determinism;

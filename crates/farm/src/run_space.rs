@@ -131,10 +131,23 @@ fn owner_pid(name: &str) -> Option<i32> {
     rest[..rest.find('x')?].parse().ok()
 }
 
+/// Whether `pid` is a live process: a zombie is not (where no init reaps orphans, as
+/// in some containers, a killed coordinator stays one and would keep its run forever).
 fn process_exists(pid: i32) -> bool {
     // Signal 0 checks for existence; EPERM means it exists under another user.
     let result = unsafe { libc::kill(pid, 0) };
-    result == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    let exists = result == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM);
+    exists && !is_zombie(pid)
+}
+
+/// Whether `/proc` says `pid` has exited and waits to be reaped (state `Z`).
+fn is_zombie(pid: i32) -> bool {
+    let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+        return false;
+    };
+    // The state follows the command name, which is in parentheses and may hold any.
+    stat.rsplit_once(')')
+        .is_some_and(|(_, rest)| rest.trim_start().starts_with('Z'))
 }
 
 /// Removes every namespace whose coordinator process is gone.
@@ -194,5 +207,20 @@ mod tests {
         std::fs::write(&stale_shm, b"x").unwrap();
         drop(RunSpace::create().unwrap());
         assert!(!stale_root.exists() && !stale_shm.exists());
+    }
+
+    #[test]
+    fn a_zombie_is_not_a_live_owner() {
+        assert!(process_exists(std::process::id() as i32));
+        // A child that has exited and is not yet reaped.
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let pid = child.id() as i32;
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        while !is_zombie(pid) && std::time::Instant::now() < deadline {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        assert!(is_zombie(pid), "the child did not exit");
+        assert!(!process_exists(pid));
+        child.wait().unwrap();
     }
 }

@@ -19,6 +19,7 @@ mod rank;
 mod root;
 mod wire;
 
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -46,7 +47,7 @@ pub enum MpiError {
         waited: Duration,
     },
     /// A rank reported a failure.
-    #[error("rank {rank} failed: {message}")]
+    #[error("rank {} failed: {message}", named(*rank))]
     RankFailed {
         /// The rank.
         rank: i32,
@@ -54,7 +55,7 @@ pub enum MpiError {
         message: String,
     },
     /// A rank built another task.
-    #[error("rank {rank} built another task: {detail} (the same pegasus on every host?)")]
+    #[error("rank {} built another task: {detail} (the same pegasus on every host?)", named(*rank))]
     TaskMismatch {
         /// The rank.
         rank: i32,
@@ -62,7 +63,7 @@ pub enum MpiError {
         detail: String,
     },
     /// A message that is not what the protocol says.
-    #[error("rank {rank} sent a malformed message: {detail}")]
+    #[error("rank {} sent a malformed message: {detail}", named(*rank))]
     Wire {
         /// The sender.
         rank: i32,
@@ -93,10 +94,35 @@ fn list(ranks: &[i32]) -> String {
         [] => "none".into(),
         _ => ranks
             .iter()
-            .map(i32::to_string)
+            .map(|&r| named(r))
             .collect::<Vec<_>>()
             .join(", "),
     }
+}
+
+/// Each rank's host, from the moment all ranks have said where they run: a message
+/// about a rank names its host too, which is what a user of many hosts looks for.
+static HOSTS: OnceLock<Vec<String>> = OnceLock::new();
+
+fn know_hosts(hosts: Vec<String>) {
+    // One MPI backend per process: the hosts of a second would be the same.
+    let _ = HOSTS.set(hosts);
+}
+
+/// `rank`, and its host once known: `2 on node-b`.
+fn named(rank: i32) -> String {
+    let host = HOSTS
+        .get()
+        .and_then(|hosts| hosts.get(usize::try_from(rank).ok()?));
+    match host {
+        Some(host) if !host.is_empty() => format!("{rank} on {host}"),
+        _ => rank.to_string(),
+    }
+}
+
+/// The name of this rank's host, as MPI gives it (the hostname).
+fn this_host() -> String {
+    mpi::environment::processor_name().unwrap_or_else(|_| "an unnamed host".into())
 }
 
 /// Set once a rank is lost: the job can then only be aborted, never ended in step.

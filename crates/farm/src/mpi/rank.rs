@@ -92,7 +92,8 @@ pub fn serve_rank(build: &mut BuildLocal<'_>) -> Result<(), MpiError> {
                     Ok(evaluator) => {
                         let probe = probe_payoffs(evaluator.task());
                         let dim = evaluator.task().dim() as u64;
-                        send(&world, 0, &ToRoot::Ready { probe, dim });
+                        let host = super::this_host();
+                        send(&world, 0, &ToRoot::Ready { probe, dim, host });
                         local = Some(evaluator);
                         None
                     }

@@ -68,11 +68,20 @@ impl Ranks {
         let probe = probe_payoffs(local.task());
         let mut ready = vec![false; size as usize];
         ready[0] = true;
+        let mut hosts = vec![String::new(); size as usize];
+        hosts[0] = super::this_host();
         let deadline = Instant::now() + STARTUP;
         let mut idle = Idle::in_batch();
         while ready.iter().any(|r| !r) {
             match try_receive::<ToRoot>(&world, None).inspect_err(|_| poison())? {
-                Some((ToRoot::Ready { probe: theirs, dim }, from)) => {
+                Some((
+                    ToRoot::Ready {
+                        probe: theirs,
+                        dim,
+                        host,
+                    },
+                    from,
+                )) => {
                     let same = theirs[0].to_bits() == probe[0].to_bits()
                         && theirs[1].to_bits() == probe[1].to_bits();
                     if !same || dim as usize != local.task().dim() {
@@ -86,6 +95,7 @@ impl Ranks {
                         });
                     }
                     ready[from as usize] = true;
+                    hosts[from as usize] = host;
                 }
                 Some((ToRoot::Failed { message }, from)) => {
                     poison();
@@ -116,6 +126,7 @@ impl Ranks {
                 });
             }
         }
+        super::know_hosts(hosts);
         Ok(Ranks {
             world,
             size,

@@ -51,8 +51,13 @@ pub(crate) enum ToRank {
 /// What a rank tells rank 0.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) enum ToRoot {
-    /// The local backend is up; the probe payoffs show it built the same task.
-    Ready { probe: [f64; 2], dim: u64 },
+    /// The local backend is up; the probe payoffs show it built the same task. The
+    /// host is where the rank runs, for messages that name it.
+    Ready {
+        probe: [f64; 2],
+        dim: u64,
+        host: String,
+    },
     /// One piece's nodes.
     Done {
         batch: u64,
