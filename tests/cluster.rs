@@ -2,10 +2,11 @@
 //! joined by veths to a bridge: OpenMPI starts the ranks on them through its own
 //! launcher (an rsh agent that enters the host's namespace) and they talk over TCP on
 //! the hosts' interfaces only. The objective and a trained policy over the hosts are
-//! the in-process bits. A host killed mid-run ends the job; a frozen host or one whose
-//! link goes down is named by host and rank within the stall timeout (mpirun then
-//! waits for the host until it answers again); after each, the run resumed on the two
-//! others ends with the uninterrupted policy.
+//! the in-process bits. A host killed mid-run, or one whose link goes down, ends the
+//! job within the stall timeout + 30 s; a frozen host is named by host and rank
+//! within the stall timeout (mpirun then waits for it until it answers again), and so
+//! is a host cut off; after each, the run resumed on the two others ends with the
+//! uninterrupted policy.
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -253,12 +254,14 @@ fn lose_host_three(name: &str, fault: Fault) {
             signal_all(libc::SIGKILL);
             signal_all(libc::SIGCONT);
         }
-        // mpirun waits for the host's daemon until the link is back.
+        // With the link still down: the hosts' TCP gives up on the lost one
+        // (scripts/cluster's tuning), so mpirun's teardown ends.
         Fault::LinkDown => {
+            assert!(
+                ended,
+                "the job took {took:?} and more to end, the link down"
+            );
             cluster.link("h3", "up");
-            let (again, ended) = wait_for(job, Duration::from_secs(30));
-            assert!(ended, "the job did not end once the link was back");
-            job = again;
         }
     }
     let _ = job.kill();
@@ -323,7 +326,7 @@ fn a_frozen_host_is_named_by_host_and_rank() {
 }
 
 #[test]
-fn a_host_whose_link_goes_down_is_named_by_host_and_rank() {
+fn a_host_whose_link_goes_down_is_named_and_the_job_ends_with_the_link_still_down() {
     lose_host_three("cluster-link-down", Fault::LinkDown);
 }
 

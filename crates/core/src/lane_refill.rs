@@ -16,7 +16,7 @@ use std::ops::Range;
 use pegasus_lanes::{Lane, Mask};
 
 use crate::chacha;
-use crate::lane_rollout::{NOISE_CHUNK, Rollouts, draw_through, gather};
+use crate::lane_workspace::{NOISE_CHUNK, Rollouts, draw_through, gather};
 use crate::scenario::ScenarioNoise;
 use crate::simulator::{LaneSimulator, Payoff, Simulator};
 use crate::task::BatchRange;

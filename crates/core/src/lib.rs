@@ -61,6 +61,7 @@ mod evaluation;
 mod foreign;
 mod lane_refill;
 mod lane_rollout;
+mod lane_workspace;
 mod noise_cache;
 mod normal;
 mod policy;
