@@ -130,16 +130,14 @@ fn watch_pids(cluster: &Cluster, stop: Arc<AtomicBool>) -> std::thread::JoinHand
 
 /// Runs `command` to its end (at most `seconds`), and checks that nothing it started
 /// is left: no process on any host, no farm's shared memory of any of them.
-fn run_clean(cluster: &Cluster, mut command: Command, seconds: u64) -> (Output, Duration) {
+fn run_clean(cluster: &Cluster, mut command: Command, seconds: u64) -> Output {
     let stop = Arc::new(AtomicBool::new(false));
     let watcher = watch_pids(cluster, stop.clone());
-    let started = Instant::now();
     let output = finish(command.spawn().expect("mpirun"), seconds);
-    let took = started.elapsed();
     stop.store(true, Ordering::SeqCst);
     let pids = watcher.join().expect("pid watcher");
     assert_nothing_left(cluster, &pids);
-    (output, took)
+    output
 }
 
 /// Asserts that no process is left on any host and that none of `pids` left a
@@ -183,7 +181,7 @@ fn the_objective_over_three_hosts_is_the_in_process_bits() {
     let cluster = Cluster::up();
     for np in [3, 6] {
         let command = cluster.pegasus(np, "h1 h2 h3", &eval);
-        let (output, _) = run_clean(&cluster, command, 120);
+        let output = run_clean(&cluster, command, 120);
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert!(output.status.success(), "np {np}: {stderr}");
         let got: serde_json::Value = serde_json::from_slice(&output.stdout).expect("json");
@@ -293,7 +291,7 @@ fn lose_host_three(name: &str, fault: Fault) {
         "h1 h2",
         &[&TRAIN[..], &["--out", &out, "--resume"]].concat(),
     );
-    let (resumed, _) = run_clean(&cluster, resume, 180);
+    let resumed = run_clean(&cluster, resume, 180);
     assert!(
         resumed.status.success(),
         "{}",
@@ -345,7 +343,7 @@ fn training_over_three_hosts_gives_the_in_process_policy() {
     run_json(&[&TRAIN[..], &["--out", &reference]].concat());
     let cluster = Cluster::up();
     let command = cluster.pegasus(3, "h1 h2 h3", &[&TRAIN[..], &["--out", &out]].concat());
-    let (output, _) = run_clean(&cluster, command, 180);
+    let output = run_clean(&cluster, command, 180);
     assert!(
         output.status.success(),
         "{}",

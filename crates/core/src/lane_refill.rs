@@ -18,7 +18,7 @@ use pegasus_lanes::{Lane, Mask};
 use crate::chacha;
 use crate::lane_workspace::{NOISE_CHUNK, Rollouts, draw_through, gather};
 use crate::scenario::ScenarioNoise;
-use crate::simulator::{LaneSimulator, Payoff, Simulator};
+use crate::simulator::{LaneSimulator, Simulator};
 use crate::task::BatchRange;
 
 /// The range's scenarios not yet started: a batch at a time, their noise made ready
@@ -143,10 +143,7 @@ pub(crate) fn finish_lane<S: Simulator, L: Lane>(
         return 0;
     };
     let (total, taken) = (lanes.total[slot].get(i), lanes.taken[slot].get(i));
-    request.out[index - request.range.start] = match sim.payoff() {
-        Payoff::Total => total,
-        Payoff::Average => total / taken,
-    };
+    request.out[index - request.range.start] = sim.payoff().of(total, taken);
     lanes.occupied[slot] = lanes.occupied[slot] & !L::Mask::from_fn(|k| k == i);
     request.cache.keep(request.scenarios, index, noise);
     (request.after_scenario)();

@@ -24,7 +24,7 @@ use crate::lane_workspace::{CHAINS, NOISE_CHUNK, Rollouts, draw_through, gather}
 use crate::policy::StepView;
 use crate::rollout::{Episode, Horizon};
 use crate::scenario::{ScenarioNoise, ScenarioSet};
-use crate::simulator::{LaneSimulator, Payoff, Simulator};
+use crate::simulator::{LaneSimulator, Simulator};
 use crate::task::{BatchRange, Environment, Task, episodes_of};
 
 /// A [`LaneSimulator`] whose payoffs the lane kernel computes, with the lanes of
@@ -177,12 +177,12 @@ impl Feed {
             Feed::Groups { next, group } => {
                 let start = *next;
                 let steps = finish_group(sim, start, group.len(), request, lanes);
+                *next += group.len();
                 for (j, noise) in (start..).zip(group.drain(..)) {
                     request.cache.keep(request.scenarios, j, noise);
                     (request.after_scenario)();
                 }
-                *next += steps.1;
-                steps.0
+                steps
             }
             // Scenarios that ended without a step (a horizon of zero).
             Feed::Refill(_) => {
@@ -273,15 +273,15 @@ fn transpose_block<L: Lane>(
     }
     let end = ((b + 1) * L::WIDTH).min(group.len());
     let block = &mut group[b * L::WIDTH..end];
-    let last = steps.end - 1;
-    let mut stale = 0;
-    for (i, noise) in block.iter().enumerate() {
-        if running.get(i) && noise.lacks(last) {
-            stale |= 1 << i;
+    // A loop, not a closure: the mask's lane test inlines only into kernel code.
+    let mut stale: Vec<(&mut ScenarioNoise, usize)> = Vec::new();
+    for (i, noise) in block.iter_mut().enumerate() {
+        if running.get(i) && noise.lacks(steps.end - 1) {
+            stale.push((noise, draw_through(&steps, horizon)));
         }
     }
-    if stale != 0 {
-        ScenarioNoise::fill_together(block, stale, draw_through(&steps, horizon));
+    if !stale.is_empty() {
+        ScenarioNoise::fill_each(&mut stale);
     }
     let (env_draws, policy_draws) = (lanes.env_draws, lanes.policy_draws);
     let env_chunk = &mut lanes.env_noise[b * NOISE_CHUNK * env_draws..];
@@ -369,8 +369,7 @@ fn step_slot<S: LaneSimulator, L: Lane>(
 }
 
 /// The payoffs of a group of `n` scenarios from `start` into the request's output;
-/// returns the steps its rollouts took (the spare lanes of a short block not counted)
-/// and `n`.
+/// returns the steps its rollouts took (the spare lanes of a short block not counted).
 #[inline(always)]
 fn finish_group<S: LaneSimulator, L: Lane>(
     sim: &S,
@@ -378,17 +377,14 @@ fn finish_group<S: LaneSimulator, L: Lane>(
     n: usize,
     request: &mut BatchRange<'_>,
     lanes: &Rollouts<L>,
-) -> (u64, usize) {
+) -> u64 {
     let candidates = lanes.candidates;
     let len = request.range.len();
     let mut steps = 0;
     for slot in 0..n.div_ceil(L::WIDTH) * candidates {
         let (block, candidate) = (slot / candidates, slot % candidates);
-        let (total, taken) = (lanes.total[slot], lanes.taken[slot]);
-        let payoff = match sim.payoff() {
-            Payoff::Total => total,
-            Payoff::Average => total / taken,
-        };
+        let taken = lanes.taken[slot];
+        let payoff = sim.payoff().of(lanes.total[slot], taken);
         let block_start = start + block * L::WIDTH;
         let lanes_used = (start + n - block_start).min(L::WIDTH);
         let first = candidate * len + (block_start - request.range.start);
@@ -400,5 +396,5 @@ fn finish_group<S: LaneSimulator, L: Lane>(
             steps += taken.get(i) as u64;
         }
     }
-    (steps, n)
+    steps
 }

@@ -2,7 +2,7 @@
 
 use crate::policy::{PolicyClass, StepView};
 use crate::scenario::ScenarioNoise;
-use crate::simulator::{Payoff, Simulator};
+use crate::simulator::Simulator;
 
 /// What an episode produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -108,10 +108,7 @@ pub fn rollout_observed<S: Simulator + ?Sized, F: FnMut(&StepView<'_>)>(
             break;
         }
     }
-    let payoff = match sim.payoff() {
-        Payoff::Total => total,
-        Payoff::Average => total / steps as f64,
-    };
+    let payoff = sim.payoff().of(total, steps as f64);
     Episode {
         payoff,
         steps,

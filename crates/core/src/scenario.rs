@@ -509,17 +509,6 @@ impl ScenarioNoise {
         self.env.lacks(t) || self.policy.lacks(t)
     }
 
-    /// Generates step `t` of both tapes of the scenarios of `noises` whose bit is set
-    /// in `which` (bit `i` for `noises[i]`), drawing all their blocks together: the
-    /// streams of a lane of scenarios at once.
-    pub fn fill_together(noises: &mut [ScenarioNoise], which: u64, t: usize) {
-        let mut through: Vec<(&mut ScenarioNoise, usize)> = (noises.iter_mut().enumerate())
-            .filter(|&(i, _)| which & (1 << i) != 0)
-            .map(|(_, noise)| (noise, t))
-            .collect();
-        ScenarioNoise::fill_each(&mut through);
-    }
-
     /// Generates, for each `(noise, t)`, step `t` of both tapes, drawing all their
     /// blocks together: scenarios whose rollouts have reached different steps.
     pub fn fill_each(through: &mut [(&mut ScenarioNoise, usize)]) {

@@ -38,6 +38,18 @@ pub enum Payoff {
     Average,
 }
 
+impl Payoff {
+    /// The payoff of episodes whose discounted rewards add up to `total` over `steps`
+    /// steps, lane by lane (`f64` for one episode): the same bits in every kernel.
+    #[inline(always)]
+    pub fn of<L: Lane>(self, total: L, steps: L) -> L {
+        match self {
+            Payoff::Total => total,
+            Payoff::Average => total / steps,
+        }
+    }
+}
+
 /// What one step produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transition {
