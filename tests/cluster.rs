@@ -20,7 +20,7 @@ use crate::mpi_faults::TRAIN;
 
 /// Three namespaced hosts, `NAME-h1` to `NAME-h3`, removed on drop (every process on
 /// them killed first), so a failing test leaves nothing behind.
-struct Cluster {
+pub(crate) struct Cluster {
     name: String,
 }
 
@@ -29,7 +29,7 @@ fn script() -> String {
 }
 
 impl Cluster {
-    fn up() -> Cluster {
+    pub(crate) fn up() -> Cluster {
         assert!(
             unsafe { libc::geteuid() } == 0,
             "the cluster tests make network namespaces: run them as root (CI does)"
@@ -47,6 +47,11 @@ impl Cluster {
         let cluster = Cluster { name };
         assert!(status.success(), "scripts/cluster up {}", cluster.name);
         cluster
+    }
+
+    /// The name its hosts' namespaces start with.
+    pub(crate) fn name(&self) -> &str {
+        &self.name
     }
 
     fn host(&self, host: &str) -> String {

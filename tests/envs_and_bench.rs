@@ -79,6 +79,16 @@ fn bench_measures_every_backend_on_the_same_bits() {
         rows[2]["overhead_seconds"].is_number(),
         "the farm reports its overhead"
     );
+    // A farm's batch is at least its request and one result per worker; threads
+    // send no messages.
+    assert!(rows[0]["messages_per_batch"].is_null());
+    for row in &rows[2..] {
+        let workers = row["workers"].as_u64().unwrap();
+        assert!(
+            number(row, "messages_per_batch") >= (1 + workers) as f64,
+            "{row}"
+        );
+    }
     let trips = report["empty_batch_round_trip"].as_array().unwrap();
     assert_eq!(trips.len(), 2);
     assert!(number(&trips[0], "median_us") > 0.0);

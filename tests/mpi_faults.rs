@@ -120,9 +120,11 @@ fn lose_rank_one(name: &str, np: usize, extra: &[&str], harm: i32, needle: &str)
 #[test]
 fn a_killed_rank_ends_the_job_and_resume_gives_the_same_policy() {
     // The rank's local farm is left without its coordinator: its workers clean up.
+    // Ranks 0 and 2, which mpirun ends with SIGTERM and a SIGKILL a second later,
+    // remove their farms' files in that second.
     lose_rank_one(
         "killed-rank",
-        2,
+        3,
         &["--local", "farm", "--workers", "1"],
         libc::SIGKILL,
         // mpirun names it; rank 0 adds it to its own line when a batch waited for it.

@@ -26,5 +26,7 @@ mod optimizers;
 mod progress;
 mod reference_fixtures;
 mod signals;
+#[cfg(feature = "mpi")]
+mod slurm;
 mod trained;
 mod training;

@@ -145,6 +145,9 @@ pub struct BatchTiming {
     /// Bytes the coordinator sent and received for the batch (requests and partial
     /// results; a broadcast counts once per receiving rank).
     pub bytes: u64,
+    /// Messages the coordinator sent and received for the batch, counted as
+    /// [`BatchTiming::bytes`] are: what a network's latency is paid on.
+    pub messages: u64,
 }
 
 /// A backend's name and how many threads or processes it uses.

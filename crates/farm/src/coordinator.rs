@@ -96,6 +96,8 @@ struct FarmStats {
     last_timing: BatchTiming,
     /// Bytes published and received in the current batch.
     bytes: u64,
+    /// Samples published and received in the current batch.
+    messages: u64,
 }
 
 #[derive(Debug)]
@@ -113,6 +115,10 @@ const NODE_POLL: Duration = Duration::from_millis(50);
 const TICK: Duration = Duration::from_millis(10);
 /// How long a stopping worker may take to exit before it is killed.
 const STOP_GRACE: Duration = Duration::from_secs(2);
+/// The same when a signal stopped the coordinator: mpirun sends a rank SIGKILL a
+/// second after its SIGTERM, and a worker busy with a piece reads the stop only once
+/// the piece is done; the coordinator removes the run's files itself before then.
+const SIGNALLED_STOP_GRACE: Duration = Duration::from_millis(200);
 
 /// The farm backend: an [`Evaluator`] over worker processes and iceoryx2 shared memory.
 pub struct Farm {
@@ -335,6 +341,7 @@ impl Farm {
                 continue;
             }
             self.stats.bytes += (size_of::<ResultHeader>() + size_of_val(sample.payload())) as u64;
+            self.stats.messages += 1;
             let Some(worker) = self.workers.iter_mut().find(|w| w.slot == header.slot) else {
                 continue; // a worker already declared dead
             };
@@ -468,6 +475,7 @@ impl Farm {
             .map_err(|e| FarmError::ipc("loan a request sample", e))?;
         *sample.user_header_mut() = header;
         self.stats.bytes += (size_of::<RequestHeader>() + size_of_val(thetas)) as u64;
+        self.stats.messages += 1;
         let sample = sample.write_from_slice(thetas);
         sample
             .send()
@@ -558,6 +566,7 @@ impl Farm {
         self.stats.batches += 1;
         let started = Instant::now();
         self.stats.bytes = 0;
+        self.stats.messages = 0;
         let mut round = Round::deal(
             kind,
             self.stats.batches,
@@ -614,6 +623,7 @@ impl Farm {
             wall: started.elapsed(),
             compute: round.computing.values().copied().max().unwrap_or_default(),
             bytes: self.stats.bytes,
+            messages: self.stats.messages,
         };
         Ok(round.steps)
     }
@@ -962,7 +972,11 @@ impl Drop for Farm {
     fn drop(&mut self) {
         let stop = ScenarioSet::training(0, 0);
         let _ = self.publish(RequestKind::Stop, 0, 0, &stop, &[], &[]);
-        let deadline = Instant::now() + STOP_GRACE;
+        let grace = match pegasus_core::stop_requested() {
+            Some(_) => SIGNALLED_STOP_GRACE,
+            None => STOP_GRACE,
+        };
+        let deadline = Instant::now() + grace;
         while Instant::now() < deadline
             && self
                 .workers

@@ -168,8 +168,16 @@ impl World {
 
     /// Ends MPI for this process with `code`: rank 0 tells the other ranks to
     /// return, then every rank finalizes; after a lost rank the job is aborted with
-    /// `code` instead (which ends every rank, here and on other hosts).
+    /// `code` instead (which ends every rank, here and on other hosts). A rank that a
+    /// signal stopped just exits: that is mpirun ending the job (it signals every
+    /// rank), so there is no one to tell, and an abort would only add its banner to
+    /// the line this rank printed.
     pub fn finish(self, code: i32) -> i32 {
+        if pegasus_core::stop_requested().is_some() {
+            // MPI_Finalize would wait for ranks that are gone.
+            std::mem::forget(self.universe);
+            return code;
+        }
         let world = SimpleCommunicator::world();
         if poisoned() {
             let _serial = wire::serialized();

@@ -160,7 +160,8 @@ impl Ranks {
     ) -> Result<u64, MpiError> {
         let m = scenarios.count as u64;
         let started = Instant::now();
-        let bytes_before = super::wire::bytes_moved();
+        let (bytes_before, messages_before) =
+            (super::wire::bytes_moved(), super::wire::messages_moved());
         self.batches += 1;
         let batch = self.batches;
         let level = piece_level(&range, m, self.size as usize);
@@ -225,6 +226,7 @@ impl Ranks {
             wall: started.elapsed(),
             compute: ledger.computing.iter().copied().max().unwrap_or_default(),
             bytes: super::wire::bytes_moved() - bytes_before,
+            messages: super::wire::messages_moved() - messages_before,
         });
         Ok(steps)
     }

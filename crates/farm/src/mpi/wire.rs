@@ -80,6 +80,14 @@ pub(crate) fn bytes_moved() -> u64 {
     BYTES.load(Ordering::Relaxed)
 }
 
+static MESSAGES: AtomicU64 = AtomicU64::new(0);
+
+/// Messages this process has sent and received so far; a broadcast counts once per
+/// receiving rank, as its bytes do.
+pub(crate) fn messages_moved() -> u64 {
+    MESSAGES.load(Ordering::Relaxed)
+}
+
 /// Held around every MPI call: a rank's heartbeat thread and its main thread take
 /// turns (MPI_THREAD_SERIALIZED).
 static MPI_CALLS: Mutex<()> = Mutex::new(());
@@ -125,6 +133,8 @@ pub(crate) fn broadcast(
     if command.is_some() {
         let receivers = world.size().max(1) as u64 - 1;
         BYTES.fetch_add((bytes.len() as u64 + 8) * receivers, Ordering::Relaxed);
+        // Its length, then its bytes.
+        MESSAGES.fetch_add(2 * receivers, Ordering::Relaxed);
     }
     let len = broadcast_buffer(world, vec![bytes.len() as u64], between)?;
     let len = usize::try_from(len[0]).unwrap_or(0);
@@ -178,6 +188,7 @@ fn broadcast_buffer<T: Equivalence + 'static>(
 pub(crate) fn send<T: Serialize>(world: &SimpleCommunicator, rank: i32, message: &T) {
     let bytes = encode(message);
     BYTES.fetch_add(bytes.len() as u64, Ordering::Relaxed);
+    MESSAGES.fetch_add(1, Ordering::Relaxed);
     let _serial = serialized();
     world.process_at_rank(rank).send(&bytes[..]);
 }
@@ -198,6 +209,7 @@ pub(crate) fn try_receive<T: DeserializeOwned>(
     };
     let (bytes, status) = probed.matched_receive_vec::<u8>();
     BYTES.fetch_add(bytes.len() as u64, Ordering::Relaxed);
+    MESSAGES.fetch_add(1, Ordering::Relaxed);
     let from = status.source_rank();
     Ok(Some((decode(&bytes, from)?, from)))
 }

@@ -56,6 +56,8 @@ pub struct BackendFigures {
     pub overhead_seconds: Option<f64>,
     /// Bytes the coordinator sent and received per batch (farm, mpi).
     pub bytes_per_batch: Option<u64>,
+    /// Messages the coordinator sent and received per batch (farm and MPI).
+    pub messages_per_batch: Option<u64>,
     /// Every value equal to the serial backend's, bit for bit.
     pub identical_to_serial: bool,
 }
@@ -160,6 +162,7 @@ struct Contender {
     times: Vec<f64>,
     overheads: Vec<f64>,
     bytes: Option<u64>,
+    messages: Option<u64>,
 }
 
 pub(crate) fn median(values: &mut [f64]) -> f64 {
@@ -267,6 +270,7 @@ fn contenders(
                 times: Vec::new(),
                 overheads: Vec::new(),
                 bytes: None,
+                messages: None,
             })
         })
         .collect()
@@ -328,6 +332,7 @@ fn time_rounds(
                 let overhead = timing.wall.saturating_sub(timing.compute);
                 contender.overheads.push(overhead.as_secs_f64());
                 contender.bytes = Some(timing.bytes);
+                contender.messages = Some(timing.messages);
             }
         }
     }
@@ -357,6 +362,7 @@ fn figures(contenders: &mut [Contender], steps_per_batch: u64) -> Vec<BackendFig
                 seconds_per_batch: seconds,
                 overhead_seconds: (!c.overheads.is_empty()).then(|| median(&mut c.overheads)),
                 bytes_per_batch: c.bytes,
+                messages_per_batch: c.messages,
                 identical_to_serial: true,
             }
         })
@@ -428,16 +434,19 @@ impl std::fmt::Display for BenchReport {
         )?;
         write!(
             f,
-            "backend  workers   M steps/s   × serial   × threads   s/batch   overhead/batch   bytes/batch   same bits"
+            "backend  workers   M steps/s   × serial   × threads   s/batch   overhead/batch   bytes/batch   messages/batch   same bits"
         )?;
         for r in &self.results {
             let overhead = r
                 .overhead_seconds
                 .map_or("-".to_string(), |o| format!("{:.2} ms", o * 1e3));
             let bytes = r.bytes_per_batch.map_or("-".to_string(), |b| b.to_string());
+            let messages = r
+                .messages_per_batch
+                .map_or("-".to_string(), |m| m.to_string());
             write!(
                 f,
-                "\n{:<8} {:>7}   {:>9.2}   {:>8.2}   {:>9.2}   {:>7.3}   {:>14}   {:>11}   yes",
+                "\n{:<8} {:>7}   {:>9.2}   {:>8.2}   {:>9.2}   {:>7.3}   {:>14}   {:>11}   {:>14}   yes",
                 r.backend,
                 r.workers,
                 r.steps_per_second / 1e6,
@@ -446,6 +455,7 @@ impl std::fmt::Display for BenchReport {
                 r.seconds_per_batch,
                 overhead,
                 bytes,
+                messages,
             )?;
         }
         for t in &self.empty_batch_round_trip {
