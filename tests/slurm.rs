@@ -123,6 +123,15 @@ fn watch_jobs(
     })
 }
 
+/// Sets its flag when dropped: the watcher stops even when a test fails before it.
+struct StopOnDrop(Arc<AtomicBool>);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+}
+
 /// Submits the page's script, scaled by `scale`, as the page shows it, and checks that
 /// it trains to the in-process policy with `workers` farm workers in all and leaves
 /// nothing behind. Returns the network namespaces its pegasus processes ran in.
@@ -154,10 +163,10 @@ fn train_by_the_page(slurm: &Slurm, scale: &[&str], workers: u64) -> Vec<String>
         .args(train)
         .args(["--out", "run"])
         .current_dir(dir.join(""));
-    let stop = Arc::new(AtomicBool::new(false));
-    let watcher = watch_jobs(&slurm.name, stop.clone());
+    let stop = StopOnDrop(Arc::new(AtomicBool::new(false)));
+    let watcher = watch_jobs(&slurm.name, stop.0.clone());
     let output = finish(sbatch.spawn().expect("sbatch"), 300);
-    stop.store(true, Ordering::SeqCst);
+    drop(stop);
     let seen = watcher.join().expect("job watcher");
     let job_out = std::fs::read_to_string(dir.join("job.out")).unwrap_or_default();
     let job_err = std::fs::read_to_string(dir.join("job.err")).unwrap_or_default();

@@ -183,19 +183,26 @@ impl World {
             let _serial = wire::serialized();
             world.abort(code.max(1));
         }
-        if world.rank() == 0 {
-            let started = std::time::Instant::now();
-            let mut patience = || match started.elapsed() > EXIT_PATIENCE {
-                true => Err(MpiError::Silent {
-                    ranks: Vec::new(),
-                    waited: EXIT_PATIENCE,
-                }),
-                false => Ok(()),
-            };
-            if wire::broadcast(&world, Some(&wire::Command::Exit), &mut patience).is_err() {
-                let _serial = wire::serialized();
-                world.abort(code.max(1));
-            }
+        let started = std::time::Instant::now();
+        let mut patience = || match started.elapsed() > EXIT_PATIENCE {
+            true => Err(MpiError::Silent {
+                ranks: Vec::new(),
+                waited: EXIT_PATIENCE,
+            }),
+            false => Ok(()),
+        };
+        if world.rank() == 0
+            && wire::broadcast(&world, Some(&wire::Command::Exit), &mut patience).is_err()
+        {
+            let _serial = wire::serialized();
+            world.abort(code.max(1));
+        }
+        // The ranks reach the barrier once their heartbeats have stopped: rank 0 must
+        // not finalize, closing its connections, while one may still be sent to it
+        // (its sender's MPI would spin for ever, reconnecting to a rank that is gone).
+        if wire::barrier(&world, &mut patience).is_err() {
+            let _serial = wire::serialized();
+            world.abort(code.max(1));
         }
         drop(self.universe);
         code

@@ -12,8 +12,8 @@ use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use mpi::datatype::Equivalence;
-use mpi::request::StaticScope;
-use mpi::traits::Root;
+use mpi::request::{Request, StaticScope};
+use mpi::traits::{CommunicatorCollectives, Root};
 use pegasus_core::{Cell, NodeId, ScenarioSet};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -80,6 +80,7 @@ pub(crate) fn bytes_moved() -> u64 {
     BYTES.load(Ordering::Relaxed)
 }
 
+/// Every message this process has sent and received (see [`messages_moved`]).
 static MESSAGES: AtomicU64 = AtomicU64::new(0);
 
 /// Messages this process has sent and received so far; a broadcast counts once per
@@ -158,12 +159,37 @@ fn broadcast_buffer<T: Equivalence + 'static>(
 ) -> Result<Vec<T>, MpiError> {
     let buffer: &'static mut [T] = Box::leak(data.into_boxed_slice());
     let place: *mut [T] = buffer;
-    let mut request = {
+    let request = {
         let _serial = serialized();
         world
             .process_at_rank(0)
             .immediate_broadcast_into(StaticScope, buffer)
     };
+    complete(request, between)?;
+    // SAFETY: `place` is the leaked box, and the completed request no longer uses it.
+    Ok(unsafe { Box::from_raw(place) }.into_vec())
+}
+
+/// Waits, testing a non-blocking barrier, until every rank has reached it; `between`
+/// runs after each test that finds it pending, and its error ends the wait.
+pub(crate) fn barrier(
+    world: &SimpleCommunicator,
+    between: &mut dyn FnMut() -> Result<(), MpiError>,
+) -> Result<(), MpiError> {
+    let request = {
+        let _serial = serialized();
+        world.immediate_barrier()
+    };
+    complete(request, between)
+}
+
+/// Tests `request` until it completes, running `between` after each test that finds
+/// it pending. When `between` gives up, the request is left to MPI (the job is about
+/// to be aborted), and its error returned.
+fn complete<D: ?Sized>(
+    mut request: Request<'static, D, StaticScope>,
+    between: &mut dyn FnMut() -> Result<(), MpiError>,
+) -> Result<(), MpiError> {
     let mut idle = Idle::between_batches();
     loop {
         let tested = {
@@ -171,7 +197,7 @@ fn broadcast_buffer<T: Equivalence + 'static>(
             request.test()
         };
         match tested {
-            Ok(_) => break,
+            Ok(_) => return Ok(()),
             Err(pending) => request = pending,
         }
         if let Err(e) = between() {
@@ -180,8 +206,6 @@ fn broadcast_buffer<T: Equivalence + 'static>(
         }
         idle.wait();
     }
-    // SAFETY: `place` is the leaked box, and the completed request no longer uses it.
-    Ok(unsafe { Box::from_raw(place) }.into_vec())
 }
 
 /// Sends `message` to `rank`.
