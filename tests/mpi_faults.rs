@@ -55,6 +55,20 @@ pub(crate) fn shared_memory_of(pids: &[u32]) -> Vec<String> {
         .collect()
 }
 
+/// Asserts that `pids` end within `seconds` and that their farms' files go within 10 s;
+/// `whose` says whose they are in the message.
+pub(crate) fn assert_gone(pids: &[u32], seconds: f64, whose: &str) {
+    assert!(
+        eventually(seconds, || pids.iter().all(|&p| !is_running(p))),
+        "{whose} left running: {pids:?}"
+    );
+    assert!(
+        eventually(10.0, || shared_memory_of(pids).is_empty()),
+        "left in /dev/shm by {whose}: {:?}",
+        shared_memory_of(pids).first()
+    );
+}
+
 /// Trains under `mpirun -np np` until a few batches are checkpointed, does `harm`
 /// to rank 1, and checks how the job ends; then resumes under `mpirun -np 3`.
 fn lose_rank_one(name: &str, np: usize, extra: &[&str], harm: i32, needle: &str) {
@@ -83,15 +97,7 @@ fn lose_rank_one(name: &str, np: usize, extra: &[&str], harm: i32, needle: &str)
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success(), "{stderr}");
     assert!(stderr.contains(needle), "`{needle}` not in: {stderr}");
-    assert!(
-        eventually(5.0, || pids.iter().all(|&p| !is_running(p))),
-        "ranks left running"
-    );
-    assert!(
-        eventually(10.0, || shared_memory_of(&pids).is_empty()),
-        "left in /dev/shm by ranks {ranks:?} (killed {victim}): {:?}",
-        shared_memory_of(&pids).first()
-    );
+    assert_gone(&pids, 5.0, &format!("ranks {ranks:?} (killed {victim})"));
     assert!(history_lines(Path::new(&out)) < history_lines(Path::new(&reference)));
 
     let mut resume = mpirun(3, true);

@@ -12,8 +12,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use crate::cluster::Cluster;
-use crate::common::{Scratch, eventually, finish, is_running, run_json};
-use crate::mpi_faults::{TRAIN, shared_memory_of};
+use crate::common::{Scratch, finish, run_json};
+use crate::mpi_faults::{TRAIN, assert_gone};
 
 /// A slurmctld and slurmd's of their own, stopped (and their jobs cancelled) on drop,
 /// so a failing test leaves nothing behind.
@@ -189,15 +189,7 @@ fn train_by_the_page(slurm: &Slurm, scale: &[&str], workers: u64) -> Vec<String>
 
     let pids: Vec<u32> = seen.keys().copied().collect();
     assert!(pids.len() >= 2, "the job's ranks were not seen: {pids:?}");
-    assert!(
-        eventually(10.0, || pids.iter().all(|&p| !is_running(p))),
-        "the job's processes left running: {pids:?}"
-    );
-    assert!(
-        eventually(10.0, || shared_memory_of(&pids).is_empty()),
-        "left in /dev/shm: {:?}",
-        shared_memory_of(&pids)
-    );
+    assert_gone(&pids, 10.0, "the job's processes");
     let mut namespaces: Vec<String> = seen.into_values().collect();
     namespaces.sort();
     namespaces.dedup();

@@ -179,9 +179,12 @@ impl World {
             return code;
         }
         let world = SimpleCommunicator::world();
-        if poisoned() {
+        let abort = || -> ! {
             let _serial = wire::serialized();
-            world.abort(code.max(1));
+            world.abort(code.max(1))
+        };
+        if poisoned() {
+            abort();
         }
         let started = std::time::Instant::now();
         let mut patience = || match started.elapsed() > EXIT_PATIENCE {
@@ -194,15 +197,13 @@ impl World {
         if world.rank() == 0
             && wire::broadcast(&world, Some(&wire::Command::Exit), &mut patience).is_err()
         {
-            let _serial = wire::serialized();
-            world.abort(code.max(1));
+            abort();
         }
         // The ranks reach the barrier once their heartbeats have stopped: rank 0 must
         // not finalize, closing its connections, while one may still be sent to it
         // (its sender's MPI would spin for ever, reconnecting to a rank that is gone).
         if wire::barrier(&world, &mut patience).is_err() {
-            let _serial = wire::serialized();
-            world.abort(code.max(1));
+            abort();
         }
         drop(self.universe);
         code
